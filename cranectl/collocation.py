@@ -1,0 +1,907 @@
+r"""Direct-collocation transcription of optimal control problems (model agnostic).
+
+The problem is stated with CasADi Functions only, so this module knows nothing
+about cranes.  It solves
+
+.. math::
+
+    \min_{x(\cdot),\,u(\cdot),\,T}\;
+        \Phi\big(x(T), p, T\big) + \int_0^T L\big(x, u, p\big)\,dt
+        + \int_0^T \dot u^\top R\,\dot u\,dt
+
+    \text{s.t.}\quad
+        \dot x = f(x, u, p),\qquad
+        g_{lb} \le g(x, u, p) \le g_{ub},\qquad
+        x_{lb} \le x \le x_{ub},\qquad u_{lb} \le u \le u_{ub},
+
+        x(0) = x_0 \ \text{(or free)},\qquad h_0\big(x(0), p\big) = 0,\qquad
+        h_{lb} \le h_f\big(x(T), u(T), p\big) \le h_{ub},\qquad
+        \dot u_{lb} \le \dot u \le \dot u_{ub},
+
+with a fixed final time :math:`T` or :math:`T \in [T_{min}, T_{max}]`.
+
+Discretisation
+--------------
+Time is normalised, :math:`t = T\tau` with :math:`\tau \in [0, 1]`, split into
+:math:`N` equal intervals of length :math:`h = T/N`.  A free final time therefore
+only scales :math:`h` (the usual time-scaling trick) and the mesh stays fixed.
+
+* **Controls are piecewise constant**: :math:`u(t) = u_k` on
+  :math:`[t_k, t_{k+1})`.  The control rate is the finite difference
+  :math:`\dot u_k \approx (u_{k+1} - u_k)/h` between neighbouring intervals.
+* **States are polynomials** of degree :math:`d` on each interval, interpolating
+  the interval start :math:`x_{k,0} = x_k` and the :math:`d` collocation states
+  :math:`x_{k,j}` at :math:`\tau_j` (Radau IIA or Gauss-Legendre points):
+
+  .. math::
+
+      x(t_k + \tau h) = \sum_{r=0}^{d} \ell_r(\tau)\, x_{k,r},
+      \qquad \ell_r(\tau) = \prod_{s \ne r} \frac{\tau - \tau_s}{\tau_r - \tau_s}.
+
+* **Collocation (defect) equations**, for :math:`j = 1..d`:
+
+  .. math:: \sum_{r=0}^{d} C_{rj}\, x_{k,r} = h\, f(x_{k,j}, u_k, p),
+            \qquad C_{rj} = \ell_r'(\tau_j).
+
+* **Continuity**: :math:`x_{k+1} = \sum_r D_r x_{k,r}` with :math:`D_r = \ell_r(1)`.
+* **Quadrature**: :math:`\int_{t_k}^{t_{k+1}} L\,dt \approx h \sum_j B_j L(x_{k,j}, u_k, p)`
+  with :math:`B_j = \int_0^1 \ell_j(\tau)\,d\tau`.
+
+Radau IIA of degree :math:`d` is of order :math:`2d-1` at the grid points,
+Gauss-Legendre of order :math:`2d`, as long as the solution is smooth *and the
+optimal control is representable*; a continuous optimal control approximated by
+piecewise constants limits the cost error to :math:`O(h^2)`.
+
+Scaling
+-------
+The NLP variables are :math:`\tilde x = x / s_x` and :math:`\tilde u = u / s_u`, and
+the defect and continuity rows are divided by :math:`s_x`, so that with good scale
+factors all variables and equality rows are :math:`O(1)` for IPOPT.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "OCP",
+    "Collocation",
+    "ControlRate",
+    "Guess",
+    "OCPResult",
+    "Transcription",
+    "Violation",
+]
+
+FloatArray = NDArray[np.float64]
+#: A guess for a trajectory: an array on the grid or a function of time.
+TrajectoryGuess = ArrayLike | Callable[[float], ArrayLike]
+
+
+# --------------------------------------------------------------------------- #
+# Problem statement
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True, eq=False)
+class ControlRate:
+    r"""Smoothness of the piecewise-constant controls.
+
+    With :math:`\Delta_k = (u_{k+1} - u_k)/h`, :math:`k = 0..N-2`:
+
+    .. math::
+        J_{rate} = \sum_k h\, \Delta_k^\top \operatorname{diag}(R)\, \Delta_k
+        \;\approx\; \int_0^T \dot u^\top R\, \dot u\, dt,
+        \qquad \dot u_{lb} \le \Delta_k \le \dot u_{ub}.
+
+    Parameters
+    ----------
+    weight
+        Per-control penalty weight :math:`R` (length ``nu``); ``None`` for no penalty.
+    lb, ub
+        Per-control bounds on the rate (e.g. jerk limits when ``u`` is an
+        acceleration); ``None`` for unbounded.
+    """
+
+    weight: ArrayLike | None = None
+    lb: ArrayLike | None = None
+    ub: ArrayLike | None = None
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: numpy fields make == ambiguous
+class OCP:
+    r"""An optimal control problem in terms of CasADi Functions.
+
+    Array fields accept any array-like; ``None`` means the neutral default
+    given below.  Dimensions are taken from ``dynamics``.
+
+    Parameters
+    ----------
+    dynamics
+        :math:`f(x, u, p) \to \dot x`.  ``nx``, ``nu`` and ``n_p`` are read from
+        its inputs; ``nu`` and ``n_p`` may be 0.
+    T
+        Fixed final time, or ``(T_min, T_max)`` with ``0 < T_min <= T_max < inf``
+        for a free final time (``T`` becomes a decision variable).
+    stage_cost
+        :math:`L(x, u, p) \to` scalar, integrated with the collocation quadrature.
+    terminal_cost
+        :math:`\Phi(x_f, p, T) \to` scalar.
+    path, path_lb, path_ub
+        :math:`g(x, u, p) \to` vector with ``path_lb <= g <= path_ub``, enforced at
+        every interval start and every collocation point (and, for Gauss-Legendre
+        whose points exclude :math:`\tau = 1`, also at the final time).
+        Defaults: ``path_lb = -inf``, ``path_ub = 0`` (i.e. :math:`g \le 0`).
+    x_lb, x_ub, u_lb, u_ub
+        Simple bounds, enforced on all grid and collocation states and on all
+        controls.  Default :math:`\mp\infty`.
+    x0
+        Fixed initial state; ``None`` leaves it free (use ``initial`` to constrain it).
+    initial
+        :math:`h_0(x_0, p) \to` vector, constrained to :math:`h_0 = 0`.
+    terminal, terminal_lb, terminal_ub
+        :math:`h_f(x_f, u_f, p) \to` vector with bounds (``u_f = u_{N-1}``).
+        Default bounds 0, i.e. an equality.
+    x_scale, u_scale
+        Positive scale factors; the NLP works on ``x / x_scale``, ``u / u_scale``.
+        Default ones.
+    control_rate
+        Optional :class:`ControlRate` penalty and/or bounds.
+    """
+
+    dynamics: ca.Function
+    T: float | tuple[float, float]
+    stage_cost: ca.Function | None = None
+    terminal_cost: ca.Function | None = None
+    path: ca.Function | None = None
+    path_lb: ArrayLike | None = None
+    path_ub: ArrayLike | None = None
+    x_lb: ArrayLike | None = None
+    x_ub: ArrayLike | None = None
+    u_lb: ArrayLike | None = None
+    u_ub: ArrayLike | None = None
+    x0: ArrayLike | None = None
+    initial: ca.Function | None = None
+    terminal: ca.Function | None = None
+    terminal_lb: ArrayLike | None = None
+    terminal_ub: ArrayLike | None = None
+    x_scale: ArrayLike | None = None
+    u_scale: ArrayLike | None = None
+    control_rate: ControlRate | None = None
+
+    def __post_init__(self) -> None:
+        f = self.dynamics
+        if f.n_in() != 3 or f.n_out() != 1:
+            raise ValueError("dynamics must be f(x, u, p) -> xdot (3 inputs, 1 output)")
+        if f.numel_out(0) != self.nx:
+            raise ValueError(f"dynamics returns {f.numel_out(0)} values for nx={self.nx}")
+        # Check every user function against the dimensions of f, so a mistake is
+        # reported here by name instead of as an obscure CasADi error later.
+        expected = {
+            "stage_cost": (self.stage_cost, [self.nx, self.nu, self.n_p]),
+            "terminal_cost": (self.terminal_cost, [self.nx, self.n_p, 1]),
+            "path": (self.path, [self.nx, self.nu, self.n_p]),
+            "initial": (self.initial, [self.nx, self.n_p]),
+            "terminal": (self.terminal, [self.nx, self.nu, self.n_p]),
+        }
+        for name, (fun, dims) in expected.items():
+            if fun is None:
+                continue
+            got = [fun.numel_in(i) for i in range(fun.n_in())]
+            if got != dims or fun.n_out() != 1:
+                raise ValueError(f"{name} must take inputs of sizes {dims} and return one output")
+        for name in ("stage_cost", "terminal_cost"):
+            fun = getattr(self, name)
+            if fun is not None and fun.numel_out(0) != 1:
+                raise ValueError(f"{name} must return a scalar")
+        if self.x0 is not None and np.size(self.x0) != self.nx:
+            raise ValueError(f"x0 must have {self.nx} entries")
+        if isinstance(self.T, tuple):
+            t_min, t_max = self.T
+            if not 0 < t_min <= t_max < np.inf:
+                raise ValueError("free final time needs 0 < T_min <= T_max < inf")
+        elif not 0 < self.T < np.inf:
+            raise ValueError("T must be positive and finite")
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return int(self.dynamics.numel_in(0))
+
+    @property
+    def nu(self) -> int:
+        """Number of controls."""
+        return int(self.dynamics.numel_in(1))
+
+    @property
+    def n_p(self) -> int:
+        """Number of parameters (NLP parameters, changeable without rebuild)."""
+        return int(self.dynamics.numel_in(2))
+
+    @property
+    def free_time(self) -> bool:
+        """Whether the final time is a decision variable."""
+        return isinstance(self.T, tuple)
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """Collocation method: ``N`` equal intervals, polynomial ``degree``, ``scheme``.
+
+    ``scheme`` is ``"radau"`` (Radau IIA, includes the interval end, order
+    ``2*degree - 1``) or ``"legendre"`` (Gauss-Legendre, order ``2*degree``).
+    """
+
+    N: int = 50
+    degree: int = 3
+    scheme: Literal["radau", "legendre"] = "radau"
+
+    def __post_init__(self) -> None:
+        if self.N < 1 or self.degree < 1:
+            raise ValueError("N and degree must be >= 1")
+        if self.scheme not in ("radau", "legendre"):
+            raise ValueError("scheme must be 'radau' or 'legendre'")
+
+    @property
+    def tau(self) -> FloatArray:
+        """Normalised nodes ``[0, tau_1, ..., tau_d]`` of one interval."""
+        return np.array([0.0, *ca.collocation_points(self.degree, self.scheme)])
+
+    def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r"""Return ``(C, D, B)``: :math:`C_{rj}=\ell_r'(\tau_j)`, :math:`D_r=\ell_r(1)`,
+        :math:`B_r=\int_0^1 \ell_r`, for the Lagrange basis on :attr:`tau`."""
+        tau = self.tau
+        n = tau.size
+        C = np.zeros((n, n))
+        D = np.zeros(n)
+        B = np.zeros(n)
+        for r in range(n):
+            basis = _lagrange_basis(tau, r)
+            C[r, :] = basis.deriv()(tau)
+            D[r] = basis(1.0)
+            integral = basis.integ()
+            B[r] = integral(1.0) - integral(0.0)
+        return C, D, B
+
+
+def _lagrange_basis(tau: FloatArray, r: int) -> np.polynomial.Polynomial:
+    """Lagrange polynomial that is 1 at ``tau[r]`` and 0 at the other nodes."""
+    others = np.delete(tau, r)
+    poly = np.polynomial.Polynomial.fromroots(others)
+    return poly / poly(tau[r])
+
+
+@dataclass(frozen=True, eq=False)
+class Guess:
+    """Initial guess for a cold start.
+
+    ``x`` is an ``(nx, N+1)`` array on the grid, an ``(nx,)`` constant, or a
+    callable ``x(t) -> (nx,)``; the collocation states are interpolated linearly
+    from the grid values (or evaluated by the callable).  ``u`` is ``(nu, N)``,
+    ``(nu,)`` or ``u(t)`` (evaluated at interval midpoints).  ``T`` is the final
+    time guess when it is free (default: middle of the range).
+    """
+
+    x: TrajectoryGuess | None = None
+    u: TrajectoryGuess | None = None
+    T: float | None = None
+
+
+# --------------------------------------------------------------------------- #
+# Result
+# --------------------------------------------------------------------------- #
+@dataclass(frozen=True)
+class Violation:
+    """Largest violation of one constraint component, in physical units.
+
+    ``group`` is one of ``dynamics`` (collocation defects), ``continuity``,
+    ``path``, ``initial``, ``terminal``, ``control_rate``, ``x_bound``,
+    ``u_bound``, ``T_bound``; ``index`` is the component (state, control or
+    constraint row); ``interval`` is where the maximum occurs (``None`` if not
+    tied to an interval).
+    """
+
+    group: str
+    index: int
+    max_violation: float
+    interval: int | None = None
+
+    def __str__(self) -> str:
+        where = "" if self.interval is None else f" (interval {self.interval})"
+        return f"{self.group}[{self.index}] violated by {self.max_violation:.3g}{where}"
+
+
+@dataclass(frozen=True, eq=False)
+class OCPResult:
+    """Solution of a transcribed OCP (also returned, with ``success=False``, on failure).
+
+    Attributes
+    ----------
+    success, status, message
+        IPOPT success flag, return status and a readable summary (naming the
+        violated constraint groups on failure).
+    iterations, cost, T
+        IPOPT iterations, objective value and final time.
+    t_grid, x_grid
+        Grid times ``(N+1,)`` and states ``(nx, N+1)``.
+    u
+        Piecewise-constant controls ``(nu, N)``.
+    t_colloc, x_colloc
+        All collocation times ``(N*d,)`` and states ``(nx, N*d)``.
+    tau
+        Normalised interval nodes ``[0, tau_1..tau_d]`` (for :meth:`x_at`).
+    violations
+        Constraint components violated by more than the tolerance at the
+        returned point (empty on success).
+    stats
+        ``solver.stats()`` of CasADi/IPOPT.
+    build_time_s, solve_time_s
+        Time to build NLP + nlpsol, and wall time of this solve.
+    w, lam_x, lam_g, p
+        Raw (scaled) primal point, multipliers and parameter, for warm starts.
+    """
+
+    success: bool
+    status: str
+    message: str
+    iterations: int
+    cost: float
+    T: float
+    t_grid: FloatArray
+    x_grid: FloatArray
+    u: FloatArray
+    t_colloc: FloatArray
+    x_colloc: FloatArray
+    tau: FloatArray
+    violations: list[Violation]
+    stats: dict[str, Any]
+    build_time_s: float
+    solve_time_s: float
+    w: FloatArray = field(repr=False)
+    lam_x: FloatArray = field(repr=False)
+    lam_g: FloatArray = field(repr=False)
+    p: FloatArray = field(repr=False)
+
+    @property
+    def N(self) -> int:
+        """Number of intervals."""
+        return int(self.u.shape[1])
+
+    def _locate(self, t: ArrayLike) -> tuple[NDArray[np.int_], FloatArray]:
+        """Interval index and normalised time in it; the last interval is closed."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        s = t / self.T * self.N
+        k = np.clip(np.floor(s).astype(int), 0, self.N - 1)
+        return k, s - k
+
+    def x_at(self, t: ArrayLike) -> FloatArray:
+        """States ``(nx, len(t))`` from the collocation polynomial of each interval."""
+        k, sigma = self._locate(t)
+        d = self.tau.size - 1
+        nx = self.x_grid.shape[0]
+        # Nodes of interval k as (nx, d+1): grid start, then the d collocation states.
+        nodes = np.concatenate(
+            [self.x_grid[:, :-1, None], self.x_colloc.reshape(nx, self.N, d)], axis=2
+        )
+        basis = np.stack([_lagrange_basis(self.tau, r)(sigma) for r in range(d + 1)])
+        return np.einsum("ink,kn->in", nodes[:, k, :], basis)
+
+    def u_at(self, t: ArrayLike) -> FloatArray:
+        """Piecewise-constant controls ``(nu, len(t))`` (right-continuous)."""
+        k, _ = self._locate(t)
+        return self.u[:, k]
+
+
+# --------------------------------------------------------------------------- #
+# Transcription
+# --------------------------------------------------------------------------- #
+#: IPOPT options used on top of the user's for warm starts.  Small pushes keep the
+#: previous point and multipliers instead of moving them into the interior, and a
+#: small initial barrier parameter avoids undoing the converged complementarity.
+WARM_START_OPTIONS: dict[str, Any] = {
+    "warm_start_init_point": "yes",
+    "warm_start_bound_push": 1e-9,
+    "warm_start_bound_frac": 1e-9,
+    "warm_start_slack_bound_push": 1e-9,
+    "warm_start_slack_bound_frac": 1e-9,
+    "warm_start_mult_bound_push": 1e-9,
+    "mu_init": 1e-6,
+}
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """Labels of the entries of a constraint or variable vector (for violations)."""
+
+    group: NDArray[np.str_]
+    index: NDArray[np.int_]
+    interval: NDArray[np.int_]  # -1: not tied to an interval
+    scale: FloatArray  # multiply the NLP value by this to get physical units
+
+
+class _RowBuilder:
+    """Collect constraint blocks with their bounds and labels."""
+
+    def __init__(self) -> None:
+        self.expr: list[ca.MX] = []
+        self.lb: list[FloatArray] = []
+        self.ub: list[FloatArray] = []
+        self.labels: list[tuple[list[str], FloatArray, FloatArray, FloatArray]] = []
+
+    def add(
+        self,
+        group: str,
+        block: ca.MX,
+        lb: FloatArray,
+        ub: FloatArray,
+        intervals: ArrayLike,
+        scale: FloatArray | None = None,
+    ) -> None:
+        """Add ``block`` (m x ncol), each column with bounds ``lb``/``ub`` (m,)."""
+        m, ncol = block.shape
+        if m * ncol == 0:
+            return
+        intervals = np.broadcast_to(np.asarray(intervals), (ncol,))
+        scale = np.ones(m) if scale is None else scale
+        self.expr.append(ca.vec(block))
+        self.lb.append(np.tile(lb, ncol))
+        self.ub.append(np.tile(ub, ncol))
+        # vec() is column-major: entry i is row i % m of column i // m.
+        self.labels.append(
+            ([group] * (m * ncol), np.tile(np.arange(m), ncol), np.repeat(intervals, m), np.tile(scale, ncol))
+        )
+
+    def build(self) -> tuple[ca.MX, FloatArray, FloatArray, _Rows]:
+        if not self.expr:
+            empty = np.zeros(0)
+            rows = _Rows(np.zeros(0, dtype=str), np.zeros(0, int), np.zeros(0, int), empty)
+            return ca.MX(0, 1), empty, empty, rows
+        rows = _Rows(
+            np.array([g for lab in self.labels for g in lab[0]]),
+            np.concatenate([lab[1] for lab in self.labels]).astype(int),
+            np.concatenate([lab[2] for lab in self.labels]).astype(int),
+            np.concatenate([lab[3] for lab in self.labels]).astype(float),
+        )
+        return ca.vertcat(*self.expr), np.concatenate(self.lb), np.concatenate(self.ub), rows
+
+
+def _vector(value: ArrayLike | None, n: int, default: float, name: str) -> FloatArray:
+    """``value`` as a float vector of length ``n`` (scalars broadcast)."""
+    if value is None:
+        return np.full(n, default)
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        return np.full(n, arr[0])
+    if arr.size != n:
+        raise ValueError(f"{name} must have {n} entries, got {arr.size}")
+    return arr
+
+
+class Transcription:
+    r"""Direct-collocation NLP of an :class:`OCP`, built once and solved many times.
+
+    The NLP decision vector is
+
+    .. math:: w = \big[\operatorname{vec}(\tilde X_{grid}),\;
+                      \operatorname{vec}(\tilde X_{colloc}),\;
+                      \operatorname{vec}(\tilde U),\; T/T_s\big]
+
+    (the last entry only for a free final time).  One interval is a CasADi
+    Function, mapped over the ``N`` intervals with :meth:`casadi.Function.map`,
+    so the expression graph does not grow with ``N``.  The OCP parameter ``p``
+    is the NLP parameter: :meth:`solve` with another ``p`` reuses the solver.
+
+    Parameters
+    ----------
+    ocp
+        Problem statement.
+    method
+        Collocation settings.
+    ipopt_options
+        IPOPT options (e.g. ``{"max_iter": 200, "tol": 1e-10}``); an ``ipopt.``
+        prefix is accepted and stripped.
+    verbose
+        IPOPT progress output (print_level 5) if true, silent otherwise.
+    warm_start_options
+        IPOPT options for warm starts, on top of :data:`WARM_START_OPTIONS`.
+    violation_tol
+        Absolute tolerance (physical units) above which a constraint is reported
+        in :attr:`OCPResult.violations`.
+
+    Attributes
+    ----------
+    solver
+        The cold-start ``nlpsol`` (built in the constructor).
+    build_time_s
+        Time to build the NLP and the cold-start solver.
+    warm_build_time_s
+        Time to build the warm-start solver (built on the first warm start,
+        since IPOPT options are fixed per nlpsol instance); 0 until then.
+    """
+
+    def __init__(
+        self,
+        ocp: OCP,
+        method: Collocation | None = None,
+        ipopt_options: Mapping[str, Any] | None = None,
+        verbose: bool = True,
+        *,
+        warm_start_options: Mapping[str, Any] | None = None,
+        violation_tol: float = 1e-6,
+    ) -> None:
+        start = time.perf_counter()
+        self.ocp = ocp
+        self.method = method if method is not None else Collocation()
+        self.violation_tol = violation_tol
+        self._ipopt = self._ipopt_options(ipopt_options, verbose)
+        self._warm_ipopt = {**self._ipopt, **WARM_START_OPTIONS, **_strip(warm_start_options)}
+        self._verbose = verbose
+        self._normalise_data()
+        self._nlp = self._build_nlp()
+        self.solver: ca.Function = self._nlpsol(self._ipopt, "collocation")
+        self._warm_solver: ca.Function | None = None
+        self.build_time_s = time.perf_counter() - start
+        self.warm_build_time_s = 0.0
+
+    # ----------------------------------------------------------------- setup
+    @staticmethod
+    def _ipopt_options(options: Mapping[str, Any] | None, verbose: bool) -> dict[str, Any]:
+        quiet = {"print_level": 0, "sb": "yes"}
+        return {**({"print_level": 5} if verbose else quiet), **_strip(options)}
+
+    def _nlpsol(self, ipopt: dict[str, Any], name: str) -> ca.Function:
+        # error_on_fail=False: failures are reported in the result, the caller decides.
+        opts = {"ipopt": ipopt, "print_time": self._verbose, "error_on_fail": False}
+        return ca.nlpsol(name, "ipopt", self._nlp, opts)
+
+    def _normalise_data(self) -> None:
+        """Turn the OCP's optional array-likes into float vectors once."""
+        ocp = self.ocp
+        nx, nu = ocp.nx, ocp.nu
+        self._sx = _vector(ocp.x_scale, nx, 1.0, "x_scale")
+        self._su = _vector(ocp.u_scale, nu, 1.0, "u_scale")
+        if np.any(self._sx <= 0) or np.any(self._su <= 0):
+            raise ValueError("scale factors must be positive")
+        self._x_lb = _vector(ocp.x_lb, nx, -np.inf, "x_lb")
+        self._x_ub = _vector(ocp.x_ub, nx, np.inf, "x_ub")
+        self._u_lb = _vector(ocp.u_lb, nu, -np.inf, "u_lb")
+        self._u_ub = _vector(ocp.u_ub, nu, np.inf, "u_ub")
+        self._x0 = None if ocp.x0 is None else _vector(ocp.x0, nx, 0.0, "x0")
+        if isinstance(ocp.T, tuple):
+            self._T_range = (float(ocp.T[0]), float(ocp.T[1]))
+        else:
+            self._T_range = (float(ocp.T), float(ocp.T))
+        # Scale the free final time by the middle of its range, so the variable is O(1).
+        self._T_scale = 0.5 * (self._T_range[0] + self._T_range[1])
+
+    def _build_nlp(self) -> dict[str, ca.MX]:
+        ocp, meth = self.ocp, self.method
+        nx, nu, n_p, N, d = ocp.nx, ocp.nu, ocp.n_p, meth.N, meth.degree
+        C, D, B = meth.coefficients()
+        interval = self._interval_function(C, D, B)
+
+        # Decision vector layout (see class docstring).
+        sizes = [nx * (N + 1), nx * N * d, nu * N, int(ocp.free_time)]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self._offsets = offsets
+        w = ca.MX.sym("w", int(offsets[-1]))
+        p = ca.MX.sym("p", n_p)
+        Xg = ca.reshape(w[int(offsets[0]) : int(offsets[1])], nx, N + 1)
+        Xc = ca.reshape(w[int(offsets[1]) : int(offsets[2])], nx, N * d)
+        U = ca.reshape(w[int(offsets[2]) : int(offsets[3])], nu, N)
+        T = w[int(offsets[3])] * self._T_scale if ocp.free_time else ca.MX(self._T_range[0])
+        h = T / N
+
+        defects, x_end, quad, g_colloc, g_start = interval.map(N)(Xg[:, :N], Xc, U, p, h)
+
+        sx, su = self._sx, self._su
+        x_f = Xg[:, N] * sx
+        u_f = U[:, N - 1] * su
+        rows = _RowBuilder()
+        zeros_x = np.zeros(nx)
+        rows.add("dynamics", defects, zeros_x, zeros_x, np.arange(N * d) // d, sx)
+        rows.add("continuity", Xg[:, 1:] - x_end, zeros_x, zeros_x, np.arange(N), sx)
+        if ocp.path is not None:
+            ng = ocp.path.numel_out(0)
+            g_lb = _vector(ocp.path_lb, ng, -np.inf, "path_lb")
+            g_ub = _vector(ocp.path_ub, ng, 0.0, "path_ub")
+            rows.add("path", g_start, g_lb, g_ub, np.arange(N))
+            rows.add("path", g_colloc, g_lb, g_ub, np.arange(N * d) // d)
+            if meth.scheme == "legendre":  # Legendre points exclude the interval end
+                rows.add("path", ocp.path(x_f, u_f, p), g_lb, g_ub, N - 1)
+        if ocp.initial is not None:
+            h0 = ocp.initial(Xg[:, 0] * sx, p)
+            rows.add("initial", h0, np.zeros(h0.numel()), np.zeros(h0.numel()), 0)
+        if ocp.terminal is not None:
+            hf = ocp.terminal(x_f, u_f, p)
+            nf = hf.numel()
+            hf_lb = _vector(ocp.terminal_lb, nf, 0.0, "terminal_lb")
+            hf_ub = _vector(ocp.terminal_ub, nf, 0.0, "terminal_ub")
+            rows.add("terminal", hf, hf_lb, hf_ub, N - 1)
+
+        J = ca.sum2(quad)
+        if ocp.terminal_cost is not None:
+            J += ocp.terminal_cost(x_f, p, T)
+        rate = ocp.control_rate
+        if rate is not None and nu > 0 and N > 1:
+            du = (U[:, 1:] - U[:, :-1]) * su / h  # (u_{k+1} - u_k) / h, physical units
+            if rate.weight is not None:
+                R = _vector(rate.weight, nu, 0.0, "control_rate.weight")
+                J += h * ca.sum1(ca.sum2(ca.DM(R) * du**2))
+            if rate.lb is not None or rate.ub is not None:
+                du_lb = _vector(rate.lb, nu, -np.inf, "control_rate.lb")
+                du_ub = _vector(rate.ub, nu, np.inf, "control_rate.ub")
+                rows.add("control_rate", du, du_lb, du_ub, np.arange(1, N))
+
+        g, self._lbg, self._ubg, self._g_rows = rows.build()
+        self._lbw, self._ubw, self._w_rows = self._variable_bounds()
+        return {"x": w, "p": p, "f": J, "g": g}
+
+    def _interval_function(self, C: FloatArray, D: FloatArray, B: FloatArray) -> ca.Function:
+        """One interval: scaled nodes -> (defects, end state, quadrature, path values)."""
+        # SX gives a faster, flatter graph; user Functions built from MX-only
+        # operations cannot be called with SX, then fall back to MX.
+        try:
+            return self._interval_function_with(ca.SX, C, D, B)
+        except (RuntimeError, NotImplementedError):
+            return self._interval_function_with(ca.MX, C, D, B)
+
+    def _interval_function_with(
+        self, sym: type, C: FloatArray, D: FloatArray, B: FloatArray
+    ) -> ca.Function:
+        ocp, d = self.ocp, self.method.degree
+        nx, nu, n_p = ocp.nx, ocp.nu, ocp.n_p
+        xk = sym.sym("xk", nx)
+        xc = sym.sym("xc", nx, d)
+        uk = sym.sym("uk", nu)
+        p = sym.sym("p", n_p)
+        h = sym.sym("h")
+        sx = ca.DM(self._sx)
+        u = uk * ca.DM(self._su)
+        nodes = [xk * sx] + [xc[:, j] * sx for j in range(d)]  # physical units
+
+        defects, path_values = [], []
+        quad = sym(0)
+        for j in range(1, d + 1):
+            slope = sum(C[r, j] * nodes[r] for r in range(d + 1))  # d x / d tau at tau_j
+            defects.append((h * ocp.dynamics(nodes[j], u, p) - slope) / sx)
+            if ocp.stage_cost is not None:
+                quad += B[j] * h * ocp.stage_cost(nodes[j], u, p)
+            if ocp.path is not None:
+                path_values.append(ocp.path(nodes[j], u, p))
+        x_end = sum(D[r] * nodes[r] for r in range(d + 1)) / sx
+        if ocp.path is not None:
+            g_colloc, g_start = ca.horzcat(*path_values), ocp.path(nodes[0], u, p)
+        else:
+            g_colloc, g_start = sym(0, d), sym(0, 1)
+        return ca.Function(
+            "interval",
+            [xk, xc, uk, p, h],
+            [ca.horzcat(*defects), x_end, quad, g_colloc, g_start],
+            ["xk", "xc", "uk", "p", "h"],
+            ["defects", "x_end", "quad", "g_colloc", "g_start"],
+        )
+
+    def _variable_bounds(self) -> tuple[FloatArray, FloatArray, _Rows]:
+        ocp, N, d = self.ocp, self.method.N, self.method.degree
+        nx, nu = ocp.nx, ocp.nu
+        x_lb = np.tile(self._x_lb / self._sx, (N + 1, 1))  # row per grid point
+        x_ub = np.tile(self._x_ub / self._sx, (N + 1, 1))
+        x_group = np.full((N + 1, nx), "x_bound", dtype=object)
+        if self._x0 is not None:
+            # A fixed x0 is a pair of equal bounds; IPOPT then removes the variables.
+            x_lb[0] = x_ub[0] = self._x0 / self._sx
+            x_group[0] = "initial"
+        lb = [x_lb.ravel(), np.tile(self._x_lb / self._sx, N * d), np.tile(self._u_lb / self._su, N)]
+        ub = [x_ub.ravel(), np.tile(self._x_ub / self._sx, N * d), np.tile(self._u_ub / self._su, N)]
+        group = [x_group.ravel(), np.full(nx * N * d, "x_bound"), np.full(nu * N, "u_bound")]
+        index = [np.tile(np.arange(nx), N + 1), np.tile(np.arange(nx), N * d), np.tile(np.arange(nu), N)]
+        interval = [
+            np.minimum(np.repeat(np.arange(N + 1), nx), N - 1),
+            np.repeat(np.arange(N * d) // d, nx),
+            np.repeat(np.arange(N), nu),
+        ]
+        scale = [np.tile(self._sx, N + 1), np.tile(self._sx, N * d), np.tile(self._su, N)]
+        if ocp.free_time:
+            lb.append(np.array([self._T_range[0] / self._T_scale]))
+            ub.append(np.array([self._T_range[1] / self._T_scale]))
+            group.append(np.array(["T_bound"]))
+            index.append(np.array([0]))
+            interval.append(np.array([-1]))
+            scale.append(np.array([self._T_scale]))
+        rows = _Rows(
+            np.concatenate(group).astype(str),
+            np.concatenate(index).astype(int),
+            np.concatenate(interval).astype(int),
+            np.concatenate(scale).astype(float),
+        )
+        return np.concatenate(lb), np.concatenate(ub), rows
+
+    # ----------------------------------------------------------------- solve
+    @property
+    def n_w(self) -> int:
+        """Number of NLP variables."""
+        return int(self._offsets[-1])
+
+    @property
+    def n_g(self) -> int:
+        """Number of NLP constraints."""
+        return int(self._lbg.size)
+
+    def solve(
+        self,
+        p: ArrayLike | None = None,
+        guess: Guess | None = None,
+        warm_start: OCPResult | None = None,
+    ) -> OCPResult:
+        """Solve for parameter ``p``, from ``guess`` or warm-started from an earlier result.
+
+        ``warm_start`` reuses that result's primal point and multipliers (and then
+        ``guess`` is ignored).  Never raises on solver failure: check
+        :attr:`OCPResult.success` and :attr:`OCPResult.violations`.
+        """
+        p_val = self._parameter(p)
+        args: dict[str, Any] = {
+            "p": p_val,
+            "lbx": self._lbw,
+            "ubx": self._ubw,
+            "lbg": self._lbg,
+            "ubg": self._ubg,
+        }
+        if warm_start is not None:
+            if warm_start.w.size != self.n_w or warm_start.lam_g.size != self.n_g:
+                raise ValueError("warm_start comes from a different transcription")
+            solver = self._warm_start_solver()
+            args.update(x0=warm_start.w, lam_x0=warm_start.lam_x, lam_g0=warm_start.lam_g)
+        else:
+            solver = self.solver
+            args["x0"] = self._initial_point(guess if guess is not None else Guess())
+
+        start = time.perf_counter()
+        sol = solver(**args)
+        solve_time = time.perf_counter() - start
+        return self._result(solver, sol, p_val, solve_time)
+
+    def _warm_start_solver(self) -> ca.Function:
+        if self._warm_solver is None:
+            start = time.perf_counter()
+            self._warm_solver = self._nlpsol(self._warm_ipopt, "collocation_warm")
+            self.warm_build_time_s = time.perf_counter() - start
+        return self._warm_solver
+
+    def _parameter(self, p: ArrayLike | None) -> FloatArray:
+        n_p = self.ocp.n_p
+        if p is None:
+            if n_p:
+                raise ValueError(f"the OCP has {n_p} parameters: pass p")
+            return np.zeros(0)
+        return _vector(p, n_p, 0.0, "p")
+
+    def _initial_point(self, guess: Guess) -> FloatArray:
+        ocp, N = self.ocp, self.method.N
+        nx, nu = ocp.nx, ocp.nu
+        T = guess.T if guess.T is not None else self._T_scale
+        t_grid = np.linspace(0.0, T, N + 1)
+        h = T / N
+        t_colloc = (t_grid[:-1, None] + h * self.method.tau[None, 1:]).ravel()
+
+        if guess.x is None:
+            start = self._x0 if self._x0 is not None else np.zeros(nx)
+            x_grid = np.tile(np.clip(start, self._x_lb, self._x_ub)[:, None], (1, N + 1))
+        else:
+            x_grid = _sample(guess.x, t_grid, nx, "guess.x")
+        if callable(guess.x):
+            x_colloc = _sample(guess.x, t_colloc, nx, "guess.x")
+        else:
+            x_colloc = np.array([np.interp(t_colloc, t_grid, row) for row in x_grid]).reshape(
+                nx, -1
+            )
+        if guess.u is None:
+            u = np.tile(np.clip(np.zeros(nu), self._u_lb, self._u_ub)[:, None], (1, N))
+        else:
+            u = _sample(guess.u, t_grid[:-1] + 0.5 * h, nu, "guess.u")
+
+        parts = [
+            (x_grid / self._sx[:, None]).ravel(order="F"),
+            (x_colloc / self._sx[:, None]).ravel(order="F"),
+            (u / self._su[:, None]).ravel(order="F"),
+        ]
+        if ocp.free_time:
+            parts.append(np.array([T / self._T_scale]))
+        return np.concatenate(parts)
+
+    def _unpack(self, w: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+        ocp, N, d = self.ocp, self.method.N, self.method.degree
+        o = self._offsets
+        x_grid = w[o[0] : o[1]].reshape(ocp.nx, N + 1, order="F") * self._sx[:, None]
+        x_colloc = w[o[1] : o[2]].reshape(ocp.nx, N * d, order="F") * self._sx[:, None]
+        u = w[o[2] : o[3]].reshape(ocp.nu, N, order="F") * self._su[:, None]
+        T = float(w[o[3]] * self._T_scale) if ocp.free_time else self._T_range[0]
+        return x_grid, x_colloc, u, T
+
+    def _result(
+        self, solver: ca.Function, sol: dict[str, ca.DM], p: FloatArray, solve_time: float
+    ) -> OCPResult:
+        stats = dict(solver.stats())
+        w = np.asarray(sol["x"], dtype=float).ravel()
+        g = np.asarray(sol["g"], dtype=float).ravel()
+        x_grid, x_colloc, u, T = self._unpack(w)
+        N = self.method.N
+        h = T / N
+        t_grid = np.linspace(0.0, T, N + 1)
+        t_colloc = (t_grid[:-1, None] + h * self.method.tau[None, 1:]).ravel()
+        violations = _violations(g, self._lbg, self._ubg, self._g_rows, self.violation_tol)
+        violations += _violations(w, self._lbw, self._ubw, self._w_rows, self.violation_tol)
+        success = bool(stats.get("success", False))
+        status = str(stats.get("return_status", "unknown"))
+        cost = float(sol["f"])
+        if success:
+            message = f"{status}: cost {cost:.6g}, T {T:.6g}"
+        elif violations:
+            message = f"{status}: " + "; ".join(str(v) for v in violations)
+        else:
+            message = f"{status}: feasible within {self.violation_tol:g} but not optimal"
+        return OCPResult(
+            success=success,
+            status=status,
+            message=message,
+            iterations=int(stats.get("iter_count", -1)),
+            cost=cost,
+            T=T,
+            t_grid=t_grid,
+            x_grid=x_grid,
+            u=u,
+            t_colloc=t_colloc,
+            x_colloc=x_colloc,
+            tau=self.method.tau,
+            violations=violations,
+            stats=stats,
+            build_time_s=self.build_time_s,
+            solve_time_s=solve_time,
+            w=w,
+            lam_x=np.asarray(sol["lam_x"], dtype=float).ravel(),
+            lam_g=np.asarray(sol["lam_g"], dtype=float).ravel(),
+            p=p,
+        )
+
+
+def _strip(options: Mapping[str, Any] | None) -> dict[str, Any]:
+    """IPOPT options without an optional ``ipopt.`` prefix."""
+    return {k.removeprefix("ipopt."): v for k, v in (options or {}).items()}
+
+
+def _sample(guess: TrajectoryGuess, t: FloatArray, n: int, name: str) -> FloatArray:
+    """A guess as an ``(n, len(t))`` array: evaluated if callable, else broadcast."""
+    if callable(guess):
+        values = np.array([np.asarray(guess(float(ti)), dtype=float).reshape(-1) for ti in t])
+        return values.T.reshape(n, t.size)
+    arr = np.asarray(guess, dtype=float)
+    if arr.ndim <= 1:
+        return np.tile(_vector(arr, n, 0.0, name)[:, None], (1, t.size))
+    if arr.shape != (n, t.size):
+        raise ValueError(f"{name} must have shape {(n, t.size)}, got {arr.shape}")
+    return arr
+
+
+def _violations(
+    values: FloatArray, lb: FloatArray, ub: FloatArray, rows: _Rows, tol: float
+) -> list[Violation]:
+    """Largest violation (physical units) per (group, index) above ``tol``."""
+    excess = np.maximum(np.maximum(lb - values, values - ub), 0.0) * rows.scale
+    excess = np.nan_to_num(excess, nan=np.inf)  # a NaN constraint counts as violated
+    found = []
+    for i in np.flatnonzero(excess > tol):
+        found.append((str(rows.group[i]), int(rows.index[i]), float(excess[i]), int(rows.interval[i])))
+    best: dict[tuple[str, int], tuple[float, int]] = {}
+    for group, index, amount, interval in found:
+        if (group, index) not in best or amount > best[(group, index)][0]:
+            best[(group, index)] = (amount, interval)
+    return [
+        Violation(group, index, amount, None if interval < 0 else interval)
+        for (group, index), (amount, interval) in sorted(best.items(), key=lambda kv: -kv[1][0])
+    ]

@@ -1,0 +1,98 @@
+"""Equilibria of the model: rest, and steady slewing with steady lowering.
+
+Both are found by Newton's method on the model's own accelerations, so they hold for any
+crane the problem file describes (nothing here is a closed-form shortcut).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .errors import ProblemError
+from .model import CraneModel
+
+
+@dataclass(frozen=True)
+class SteadyMotion:
+    """A steady operating point.
+
+    Attributes
+    ----------
+    x : ndarray (12,)
+        State with column angle φ = 0.
+    tau : ndarray (2,)
+        Drive torques at the mechanism axes [N m].
+    slew_speed : float
+        Column speed Ω [rad/s].
+    lowering_speed : float
+        Rope-length rate u̇ [m/s].
+    """
+
+    x: np.ndarray
+    tau: np.ndarray
+    slew_speed: float
+    lowering_speed: float
+
+
+def _newton(residual: ca.Function, guess: np.ndarray, what: str) -> np.ndarray:
+    solver = ca.rootfinder("eq", "newton", residual, {"abstol": 1e-9, "max_iter": 100})
+    try:
+        sol = np.array(solver(guess, 0)).ravel()
+    except RuntimeError as exc:
+        raise ProblemError("", f"no {what} found for this crane: {exc}") from None
+    if not np.all(np.isfinite(sol)):
+        raise ProblemError("", f"no {what} found for this crane (Newton diverged)")
+    return sol
+
+
+def rest(model: CraneModel, p: np.ndarray, u: float) -> SteadyMotion:
+    """The crane at rest with rope length ``u``, held by the drive torques.
+
+    Unknowns ``(α, β, ψ, x, M₁, M₂)`` with ``φ = 0`` and ``q̇ = 0`` solve ``q̈ = 0``.
+    """
+    pd = dict(zip(model.parameter_names, p, strict=True))
+    w = ca.SX.sym("w", 6)
+    dummy = ca.SX.sym("dummy")
+    q = ca.vertcat(w[0], w[1], 0, w[2], w[3], u)
+    x = ca.vertcat(q, ca.DM.zeros(6))
+    residual = ca.Function("r", [w, dummy], [model.f_torque(x, w[4:6], p)[6:]])
+    guess = np.array(
+        [pd["M0"] / pd["C1"], (pd["n"] * u - pd["m"] * pd["g"] / (pd["n"] * pd["C2"])) / pd["r"],
+         0.0, pd["z"], pd["M0"], -pd["m"] * pd["g"] * pd["r"] / pd["n"]]
+    )  # fmt: skip
+    sol = _newton(residual, guess, "rest state")
+    xs = np.array([sol[0], sol[1], 0.0, sol[2], sol[3], u] + [0.0] * 6)
+    return SteadyMotion(x=xs, tau=sol[4:6], slew_speed=0.0, lowering_speed=0.0)
+
+
+def steady_motion(model: CraneModel, p: np.ndarray, u: float, f_supply) -> SteadyMotion:
+    """Steady slewing and lowering driven by the motors at supply frequencies ``f_supply``.
+
+    Unknowns ``(α, β, ψ, x, Ω, U)`` with ``φ = 0``, ``u`` given and
+    ``q̇ = (Ω, nU/r, Ω, Ω, 0, U)`` solve ``q̈ = 0``: drive and column at one speed, the
+    transmission carrying the resistance, the load at its centrifugal equilibrium with zero
+    sway rate, the drum paying out rope at the steady lowering speed.
+    """
+    pd = dict(zip(model.parameter_names, p, strict=True))
+    w = ca.SX.sym("w", 6)
+    dummy = ca.SX.sym("dummy")
+    omega, U = w[4], w[5]
+    q = ca.vertcat(w[0], w[1], 0, w[2], w[3], u)
+    qd = ca.vertcat(omega, pd["n"] * U / pd["r"], omega, omega, 0, U)
+    x = ca.vertcat(q, qd)
+    f_supply = np.asarray(f_supply, dtype=float)
+    qdd = model.f(x, f_supply, p)[6:]
+    residual = ca.Function("r", [w, dummy], [qdd])
+    sync1 = pd["omega_01"] * f_supply[0] / pd["f_n1"] / pd["i1"]
+    sync2 = pd["omega_02"] * f_supply[1] / pd["f_n2"] / pd["i2"]
+    guess = np.array(
+        [pd["M0"] / pd["C1"], (pd["n"] * u - pd["m"] * pd["g"] / (pd["n"] * pd["C2"])) / pd["r"],
+         0.0, pd["z"], 0.95 * sync1, sync2 * pd["r"] / pd["n"]]
+    )  # fmt: skip
+    sol = _newton(residual, guess, "steady motion")
+    xs = np.array(ca.Function("xs", [w], [x])(sol)).ravel()
+    tau = np.array(model.drive_torques(xs, f_supply, p)).ravel()
+    return SteadyMotion(x=xs, tau=tau, slew_speed=float(sol[4]), lowering_speed=float(sol[5]))

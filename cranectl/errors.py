@@ -1,0 +1,50 @@
+"""The project's own error types and the exit codes the command line maps them to.
+
+Every failure a user can cause or meet ends in one of these, never in a bare traceback.
+"""
+
+from __future__ import annotations
+
+#: Exit codes of the ``cranectl`` command (documented in the README).
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_INTEGRATION_FAILED = 3
+EXIT_OCP_FAILED = 4
+EXIT_INTERRUPTED = 130
+EXIT_INTERNAL = 70
+
+
+class CraneError(Exception):
+    """Base class of every error cranectl raises on purpose."""
+
+    exit_code = EXIT_INTERNAL
+
+
+class ProblemError(CraneError):
+    """A problem file (or a ``--set`` override) is malformed or physically impossible.
+
+    Parameters
+    ----------
+    key
+        Dotted path of the offending key, e.g. ``crane.m``; empty for the whole file.
+    message
+        What is wrong and what was expected.
+    """
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"{key}: {message}" if key else message)
+
+
+class IntegrationError(CraneError):
+    """The integrator failed (step-size collapse, non-finite state)."""
+
+    exit_code = EXIT_INTEGRATION_FAILED
+
+
+class OCPError(CraneError):
+    """The optimal control problem is infeasible or IPOPT did not converge."""
+
+    exit_code = EXIT_OCP_FAILED

@@ -1,0 +1,148 @@
+"""The crane model as CasADi Functions, built once per set of structural options.
+
+State ``x = (q, q̇)`` with ``q = (α, β, φ, ψ, x, u)``; parameters ``p`` is a numeric vector
+(:attr:`CraneModel.parameter_names`) so the same Functions serve every crane: changing the
+load mass or the rope length changes ``p``, never the expression graph.
+
+Three drive closures share one mechanical model:
+
+* ``f_torque(x, τ, p)``: ideal torque sources, ``τ = (M₁, M₂)`` at the mechanism axes;
+* ``f(x, f_s, p)``: frequency-converter-fed Kloss motors, ``f_s = (f₁, f₂)`` supply
+  frequencies in Hz; direct-on-line start-up is ``f_s ≡ (f_n1, f_n2)``;
+* ``drive_torques(x, f_s, p)``: the torques those motors deliver.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from . import crane, drives
+from .lagrange import mass_matrix_form
+from .problem import ModelOptions, Problem
+
+MODEL_PARAMETERS = crane.CRANE_PARAMETERS + ("eps_nu", "w_M0")
+PARAMETERS = (
+    MODEL_PARAMETERS
+    + tuple(f"{k}1" for k in drives.DRIVE_PARAMETERS)
+    + tuple(f"{k}2" for k in drives.DRIVE_PARAMETERS)
+)
+STATES = crane.COORDINATES + tuple(f"{c}_dot" for c in crane.COORDINATES)
+
+#: Named signals of :attr:`CraneModel.outputs`, in order.
+OUTPUTS = (
+    STATES
+    + tuple(f"{c}_ddot" for c in crane.COORDINATES)
+    + ("M1", "M2", "M_el1", "M_el2", "M_rigid1")
+    + ("nu", "nu_dot", "nu_ddot", "nu_r", "nu_t", "nu_r_dot", "nu_t_dot")
+    + ("y", "P1", "P2", "energy")
+)
+
+
+def parameter_vector(problem: Problem) -> np.ndarray:
+    """Numeric ``p`` for a problem, in the order of :data:`PARAMETERS`."""
+    c = problem.crane
+    values = [getattr(c, name) for name in crane.CRANE_PARAMETERS]
+    values += [problem.model.sway_regularisation, problem.model.resistance_speed_scale]
+    values += drives.drive_parameter_values(problem.motors.slew)
+    values += drives.drive_parameter_values(problem.motors.hoist)
+    return np.array(values, dtype=float)
+
+
+class CraneModel:
+    """Equations of motion derived from the energies, as CasADi Functions.
+
+    Use :func:`build_model` (cached) rather than the constructor.
+
+    Attributes
+    ----------
+    f_torque : casadi.Function
+        ``(x[12], tau[2], p) -> xdot[12]``.
+    f : casadi.Function
+        ``(x[12], f_supply[2], p) -> xdot[12]``.
+    drive_torques : casadi.Function
+        ``(x[12], f_supply[2], p) -> tau[2]``.
+    outputs : casadi.Function
+        ``(x[12], tau[2], p) -> signals[len(OUTPUTS)]``.
+    mass_matrix : casadi.Function
+        ``(q[6], p) -> M[6x6]``, ``M = ∂²T/∂q̇²``.
+    energy, rayleigh, input_power : casadi.Function
+        ``T + P``; ``R``; ``Q·q̇`` (power of drive torques and resistance).
+    """
+
+    parameter_names = PARAMETERS
+    state_names = STATES
+    output_names = OUTPUTS
+
+    def __init__(self, options: ModelOptions):
+        self.options = options
+        q = ca.SX.sym("q", 6)
+        qd = ca.SX.sym("qd", 6)
+        x = ca.vertcat(q, qd)
+        tau = ca.SX.sym("tau", 2)
+        fs = ca.SX.sym("f_supply", 2)
+        p = ca.SX.sym("p", len(PARAMETERS))
+        ps = {name: p[k] for k, name in enumerate(PARAMETERS)}
+        d1 = {k: ps[f"{k}1"] for k in drives.DRIVE_PARAMETERS}
+        d2 = {k: ps[f"{k}2"] for k in drives.DRIVE_PARAMETERS}
+
+        T = crane.kinetic_energy(q, qd, ps)
+        P = crane.potential_energy(q, ps)
+        R = crane.rayleigh(q, qd, ps, options.sway_damping)
+        Q = crane.generalised_forces(qd, tau[0], tau[1], ps, options.resistance)
+        eom = mass_matrix_form(T, P, R, Q, q, qd)
+        qdd = eom.accelerations()
+        xdot = ca.vertcat(qd, qdd)
+
+        self.f_torque = ca.Function("f_torque", [x, tau, p], [xdot], ["x", "tau", "p"], ["xdot"])
+        torques = ca.vertcat(
+            drives.axis_torque(fs[0], qd[0], d1), drives.axis_torque(fs[1], qd[1], d2)
+        )
+        self.drive_torques = ca.Function(
+            "drive_torques", [x, fs, p], [torques], ["x", "f_supply", "p"], ["tau"]
+        )
+        self.f = ca.Function(
+            "f", [x, fs, p], [self.f_torque(x, torques, p)], ["x", "f_supply", "p"], ["xdot"]
+        )
+        self.mass_matrix = ca.Function("mass_matrix", [q, p], [eom.M], ["q", "p"], ["M"])
+        self.energy = ca.Function("energy", [x, p], [T + P], ["x", "p"], ["E"])
+        self.rayleigh = ca.Function("rayleigh", [x, p], [R], ["x", "p"], ["R"])
+        self.input_power = ca.Function(
+            "input_power", [x, tau, p], [ca.dot(Q, qd)], ["x", "tau", "p"], ["P_in"]
+        )
+        self.outputs = ca.Function(
+            "outputs", [x, tau, p], [self._signals(q, qd, qdd, tau, ps, T + P)],
+            ["x", "tau", "p"], ["y"],
+        )
+
+    @staticmethod
+    def _signals(q, qd, qdd, tau, ps, energy) -> ca.SX:
+        alpha, beta, phi, _, x_load, u = ca.vertsplit(q)
+        nu_r, nu_t = crane.sway_components(q, ps)
+        nu_r_dot = ca.jtimes(nu_r, q, qd)
+        nu_t_dot = ca.jtimes(nu_t, q, qd)
+        # |ν| and its rates; the tiny floor only keeps 0/0 out of the output at ν = 0.
+        nu = ca.sqrt(nu_r**2 + nu_t**2 + 1e-30)
+        nu_dot = (nu_r * nu_r_dot + nu_t * nu_t_dot) / nu
+        x = ca.vertcat(q, qd)
+        nu_ddot = ca.jtimes(nu_dot, x, ca.vertcat(qd, qdd))
+        J_column = ps["I3"] + ps["m"] * x_load**2
+        # Transmission torque if the links were rigid and driven by the same drive torque:
+        # (I₁ + J) ω̇ = M₁ − M₀ and M = M₀ + J ω̇ (J: column with the load at its radius).
+        M_rigid = ps["M0"] + J_column / (ps["I1"] + J_column) * (tau[0] - ps["M0"])
+        return ca.vertcat(
+            q, qd, qdd, tau[0], tau[1],
+            ps["C1"] * (phi - alpha),
+            ps["C2"] * ps["r"] * (ps["n"] * u - beta * ps["r"]),
+            M_rigid,
+            nu, nu_dot, nu_ddot, nu_r, nu_t, nu_r_dot, nu_t_dot,
+            crane.vertical_coordinate(q, ps), tau[0] * qd[0], tau[1] * qd[1], energy,
+        )
+
+
+@functools.lru_cache(maxsize=8)
+def build_model(options: ModelOptions) -> CraneModel:
+    """The model for these structural options, built once per process."""
+    return CraneModel(options)

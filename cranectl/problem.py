@@ -1,0 +1,378 @@
+"""Problem files: the typed, validated statement of one crane and what to do with it.
+
+This is the only module that reads YAML. A problem file is a mapping of sections; each
+section is a frozen dataclass below, in SI units (radians, seconds, metres, newtons). The
+loader walks the dataclasses, so the schema lives in one place: unknown keys are rejected
+with a "did you mean", missing keys, wrong types and non-finite numbers are named by their
+dotted path, and physically impossible values are refused before anything is built.
+``--set`` overrides are applied to the raw mapping and go through the same validation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import types
+import typing
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from .errors import ProblemError
+
+# ---------------------------------------------------------------------------------------
+# Field constraints. `check` metadata names one of these; the loader applies it.
+
+
+def _positive(v: float) -> str | None:
+    return None if v > 0 else "must be > 0"
+
+
+def _nonneg(v: float) -> str | None:
+    return None if v >= 0 else "must be >= 0"
+
+
+def _fraction(v: float) -> str | None:
+    return None if 0 < v <= 1 else "must be in (0, 1]"
+
+
+def _positive_int(v: float) -> str | None:
+    return None if v >= 1 and float(v).is_integer() else "must be a positive integer"
+
+
+def _pos(unit: str, doc: str, check=_positive, default: Any = dataclasses.MISSING) -> Any:
+    """A numeric field with its unit, meaning and constraint."""
+    return field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
+
+
+# ---------------------------------------------------------------------------------------
+# Sections
+
+
+@dataclass(frozen=True)
+class Crane:
+    """Mechanical parameters (paper, section "initial data")."""
+
+    I1: float = _pos("kg m^2", "slewing drive inertia reduced to the column axis")
+    I2: float = _pos("kg m^2", "hoist drive inertia reduced to the drum axis")
+    I3: float = _pos("kg m^2", "inertia of the slewing part about its axis")
+    C1: float = _pos("N m/rad", "slewing transmission stiffness at the column axis")
+    C2: float = _pos("N/m", "hoist rope stiffness, P = C2 (n u - beta r)^2 / 2")
+    b1: float = _pos("N m s/rad", "slewing transmission damping", _nonneg)
+    b2: float = _pos("N s/m", "hoist rope damping", _nonneg)
+    b: float = _pos("N m s/rad", "load-suspension (sway) damping", _nonneg)
+    m: float = _pos("kg", "load mass with gripper and tackle")
+    z: float = _pos("m", "outreach: radius of the boom tip (rope suspension point)")
+    r: float = _pos("m", "hoist drum radius")
+    n: float = _pos("-", "tackle multiplicity", _positive_int)
+    g: float = _pos("m/s^2", "gravitational acceleration")
+    M0: float = _pos("N m", "resistance torque in the slewing part at the column axis", _nonneg)
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Structural choices of the model (they change the equations, not just numbers)."""
+
+    sway_damping: Literal["smooth", "paper"] = field(
+        default="smooth",
+        metadata={"doc": "'paper': R = b nu_dot^2/2 (regularised); 'smooth': b (nu_r'^2+nu_t'^2)/2"},
+    )
+    sway_regularisation: float = _pos(
+        "rad", "eps in nu_eps = sqrt(nu^2 + eps^2) for the paper's damping form", default=1e-3
+    )
+    resistance: Literal["constant", "smooth_sign"] = field(
+        default="constant",
+        metadata={"doc": "'constant': -M0 always (paper); 'smooth_sign': -M0 tanh(phi_dot/w)"},
+    )
+    resistance_speed_scale: float = _pos(
+        "rad/s", "w in M0 tanh(phi_dot / w) for 'smooth_sign'", default=1e-3
+    )
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Asynchronous motor following the Kloss formula, and its gearing to the mechanism axis.
+
+    The torque at the mechanism axis is ``i * eta * M(s)`` with
+    ``M(s) = 2 M_cr s s_cr / (s^2 + s_cr^2)``, ``s = (omega_0 - i omega) / omega_0`` and
+    ``s_cr = s_n (lambda + sqrt(lambda^2 - 1))``, ``s_n = (omega_0 - omega_n) / omega_0``.
+    """
+
+    M_cr: float = _pos("N m", "breakdown (critical) torque at the motor shaft")
+    M_n: float = _pos("N m", "nominal torque at the motor shaft")
+    i: float = _pos("-", "gear ratio motor -> mechanism axis")
+    eta: float = _pos("-", "gear efficiency", _fraction)
+    omega_0: float = _pos("rad/s", "synchronous speed at the rated supply frequency")
+    omega_n: float = _pos("rad/s", "nominal speed")
+    f_n: float = _pos("Hz", "rated supply frequency", default=50.0)
+    overload: float | None = _pos(
+        "-", "printed overload ratio lambda (used only if critical_slip_from = 'overload')",
+        default=None,
+    )
+    critical_slip_from: Literal["torque_ratio", "overload"] = field(
+        default="torque_ratio",
+        metadata={"doc": "lambda in s_cr: 'torque_ratio' = M_cr/M_n, 'overload' = the key above"},
+    )
+
+    @property
+    def lam(self) -> float:
+        """Overload ratio used in the critical slip."""
+        if self.critical_slip_from == "overload" and self.overload is not None:
+            return self.overload
+        return self.M_cr / self.M_n
+
+    @property
+    def s_n(self) -> float:
+        """Nominal slip ``(omega_0 - omega_n) / omega_0``."""
+        return (self.omega_0 - self.omega_n) / self.omega_0
+
+    @property
+    def s_cr(self) -> float:
+        """Critical slip ``s_n (lambda + sqrt(lambda^2 - 1))``."""
+        lam = self.lam
+        return self.s_n * (lam + math.sqrt(lam * lam - 1.0))
+
+    @property
+    def torque_limit_axis(self) -> float:
+        """Largest torque the motor can deliver at the mechanism axis, ``i eta M_cr`` [N m]."""
+        return self.i * self.eta * self.M_cr
+
+
+@dataclass(frozen=True)
+class Motors:
+    slew: Motor
+    hoist: Motor
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial state.
+
+    ``state``: 'paper' is eq. (36) as printed (at rest, transmission preloaded by M0,
+    rope unstretched: beta = n u0 / r); 'static' is at rest with the rope carrying the load
+    statically; 'steady' is steady slewing and lowering at the rated supply frequency.
+    """
+
+    u0: float = _pos("m", "initial rope length (vertical distance boom tip -> load)")
+    state: Literal["paper", "static", "steady"] = field(
+        default="paper", metadata={"doc": "'paper' | 'static' | 'steady'"}
+    )
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Open-loop simulation settings."""
+
+    t_end: float = _pos("s", "end time", default=30.0)
+    dt: float = _pos("s", "output grid spacing", default=0.01)
+    method: Literal["idas", "cvodes"] = field(default="idas", metadata={"doc": "integrator"})
+    rtol: float = _pos("-", "relative tolerance", default=1e-8)
+    atol: float = _pos("-", "absolute tolerance", default=1e-10)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One crane and what to do with it; the single source of parameters."""
+
+    name: str
+    crane: Crane
+    model: ModelOptions
+    motors: Motors
+    initial: Initial
+    simulation: Simulation
+    description: str = ""
+    optimal: dict | None = None
+
+    def replace(self, **changes: Any) -> Problem:
+        """A copy with whole sections replaced (see :func:`with_overrides` for dotted keys)."""
+        return dataclasses.replace(self, **changes)
+
+
+# ---------------------------------------------------------------------------------------
+# Loading and validation
+
+
+def load_problem(path: str | Path, overrides: typing.Sequence[str] = ()) -> Problem:
+    """Read, override and validate a problem file.
+
+    Parameters
+    ----------
+    path
+        YAML file.
+    overrides
+        ``KEY=VALUE`` strings; KEY is a dotted path into the file, VALUE is parsed as YAML.
+
+    Raises
+    ------
+    ProblemError
+        For anything wrong with the file or the overrides; the message names the key.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ProblemError("", f"problem file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError("", f"cannot read problem file {path}: {exc}") from None
+    return parse_problem(text, overrides, source=str(path))
+
+
+def parse_problem(text: str, overrides: typing.Sequence[str] = (), source: str = "<text>") -> Problem:
+    """Parse YAML text into a validated :class:`Problem` (see :func:`load_problem`)."""
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ProblemError("", f"{source} is not valid YAML: {exc}") from None
+    if not isinstance(raw, dict):
+        raise ProblemError("", f"{source} must be a mapping of sections, got {type(raw).__name__}")
+    for item in overrides:
+        _apply_override(raw, item)
+    problem = _build(Problem, raw, "")
+    _check_physics(problem)
+    return problem
+
+
+def problem_to_dict(problem: Problem) -> dict:
+    """The problem as plain data (for reports and JSON)."""
+    return dataclasses.asdict(problem)
+
+
+def _apply_override(raw: dict, item: str) -> None:
+    key, sep, value = item.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ProblemError(item, "an override must look like KEY=VALUE, e.g. crane.m=3000")
+    try:
+        parsed = yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        raise ProblemError(key, f"cannot parse the value {value!r}: {exc}") from None
+    node = raw
+    parts = key.split(".")
+    for depth, part in enumerate(parts[:-1]):
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ProblemError(".".join(parts[: depth + 1]), "is a value, not a section")
+        node = child
+    node[parts[-1]] = parsed
+
+
+def _build(cls: type, data: Any, path: str) -> Any:
+    """Build dataclass ``cls`` from mapping ``data`` found at dotted ``path``."""
+    if not isinstance(data, dict):
+        raise ProblemError(path, f"must be a mapping, got {_describe(data)}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; expected one of {sorted(fields)}"
+            raise ProblemError(_join(path, str(key)), f"unknown key{hint}")
+    values = {}
+    for name, f in fields.items():
+        key_path = _join(path, name)
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ProblemError(key_path, f"missing ({_expected(f, hints[name])})")
+            continue
+        values[name] = _convert(data[name], hints[name], f, key_path)
+    return cls(**values)
+
+
+def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        (hint,) = [a for a in args if a is not type(None)]
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if dataclasses.is_dataclass(hint):
+        return _build(hint, value, path)
+    if origin is Literal:
+        if value not in args:
+            raise ProblemError(path, f"is {value!r}; expected one of {list(args)}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ProblemError(path, f"is {_describe(value)}; expected a number ({_expected(f, hint)})")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ProblemError(path, f"is {value}; expected a finite number")
+        check = f.metadata.get("check")
+        problem = check(value) if check else None
+        if problem:
+            raise ProblemError(path, f"is {value:g}; {problem} ({_expected(f, hint)})")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ProblemError(path, f"is {_describe(value)}; expected text")
+        return value
+    if origin is dict or hint is dict:
+        if not isinstance(value, dict):
+            raise ProblemError(path, f"must be a mapping, got {_describe(value)}")
+        return value
+    raise TypeError(f"unsupported schema type {hint!r} at {path}")  # a bug in the schema
+
+
+def _check_physics(p: Problem) -> None:
+    """Cross-field conditions no single field can express."""
+    for name in ("slew", "hoist"):
+        m: Motor = getattr(p.motors, name)
+        key = f"motors.{name}"
+        if m.omega_n >= m.omega_0:
+            raise ProblemError(
+                f"{key}.omega_n",
+                f"is {m.omega_n:g} rad/s; must be below omega_0 = {m.omega_0:g} rad/s "
+                "(an induction motor runs below synchronous speed)",
+            )
+        if m.M_cr <= m.M_n:
+            raise ProblemError(
+                f"{key}.M_cr", f"is {m.M_cr:g} N m; must exceed M_n = {m.M_n:g} N m (lambda > 1)"
+            )
+        if m.overload is not None:
+            if m.overload <= 1:
+                raise ProblemError(f"{key}.overload", f"is {m.overload:g}; must be > 1")
+            ratio = m.M_cr / m.M_n
+            if abs(m.overload - ratio) > 0.01 * ratio:
+                used = "overload" if m.critical_slip_from == "overload" else "M_cr/M_n"
+                warnings.warn(
+                    f"{key}: overload = {m.overload:g} but M_cr/M_n = {ratio:.3g}; "
+                    f"the critical slip uses {used} ({key}.critical_slip_from)",
+                    stacklevel=3,
+                )
+        elif m.critical_slip_from == "overload":
+            raise ProblemError(f"{key}.overload", "missing (critical_slip_from is 'overload')")
+    c = p.crane
+    stretch = c.m * c.g / (c.n * c.C2)
+    if stretch >= c.n * p.initial.u0:
+        raise ProblemError(
+            "crane.C2",
+            f"static rope stretch m g/(n C2) = {stretch:.3g} m exceeds the rope length "
+            f"n u0 = {c.n * p.initial.u0:.3g} m",
+        )
+    if p.simulation.dt > p.simulation.t_end:
+        raise ProblemError("simulation.dt", f"is {p.simulation.dt:g} s, longer than t_end")
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _describe(value: Any) -> str:
+    return "empty" if value is None else f"{value!r} ({type(value).__name__})"
+
+
+def _expected(f: dataclasses.Field, hint: Any) -> str:
+    unit = f.metadata.get("unit")
+    doc = f.metadata.get("doc", "")
+    if unit:
+        return f"{doc} [{unit}]"
+    if dataclasses.is_dataclass(hint):
+        return "a section"
+    return doc or "a value"

@@ -1,0 +1,201 @@
+"""Open-loop simulation with CasADi's IDAS or CVODES.
+
+The integrated state is the model state extended by the two supply frequencies,
+``X = (x, f₁, f₂)``, whose rates ``ḟ`` are the input, piecewise constant on the output
+grid. So a direct-on-line start is ``f(0) = f_n, ḟ = 0``, a linear converter ramp is a
+constant ``ḟ`` until the ramp ends, and an optimal reference (piecewise linear in time) is
+reproduced exactly when its breakpoints lie on the output grid.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from . import equilibrium
+from .errors import IntegrationError, ProblemError
+from .model import CraneModel, build_model, parameter_vector
+from .problem import Problem
+from .trajectory import Trajectory
+
+METHODS = ("idas", "cvodes")
+
+
+@dataclass(frozen=True)
+class SupplyProgram:
+    """Supply-frequency references of the two converters.
+
+    Attributes
+    ----------
+    f0 : ndarray (2,)
+        Frequencies at t = 0 [Hz].
+    rate : ndarray (2, K)
+        ``ḟ`` [Hz/s] on each of the K output intervals.
+    """
+
+    f0: np.ndarray
+    rate: np.ndarray
+
+    @staticmethod
+    def direct_on_line(problem: Problem, n_intervals: int) -> SupplyProgram:
+        """Both motors switched onto the rated supply at t = 0."""
+        f_n = [problem.motors.slew.f_n, problem.motors.hoist.f_n]
+        return SupplyProgram(np.array(f_n, float), np.zeros((2, n_intervals)))
+
+    @staticmethod
+    def from_samples(t_grid: np.ndarray, f: np.ndarray) -> SupplyProgram:
+        """Piecewise-linear reference through samples ``f (2, K+1)`` on the output grid."""
+        return SupplyProgram(f[:, 0].copy(), np.diff(f, axis=1) / np.diff(t_grid))
+
+
+def output_grid(problem: Problem, t_end: float | None = None) -> np.ndarray:
+    """Output times ``0, dt, ..., t_end`` from the problem file."""
+    t_end = problem.simulation.t_end if t_end is None else t_end
+    n = int(round(t_end / problem.simulation.dt))
+    return np.linspace(0.0, n * problem.simulation.dt, n + 1)
+
+
+def initial_state(problem: Problem, model: CraneModel, p: np.ndarray) -> np.ndarray:
+    """Initial state from ``problem.initial`` (see :class:`cranectl.problem.Initial`)."""
+    c, u0 = problem.crane, problem.initial.u0
+    if problem.initial.state == "paper":
+        x0 = np.zeros(12)
+        x0[[0, 1, 4, 5]] = [c.M0 / c.C1, c.n * u0 / c.r, c.z, u0]
+        return x0
+    if problem.initial.state == "static":
+        return equilibrium.rest(model, p, u0).x
+    f_n = [problem.motors.slew.f_n, problem.motors.hoist.f_n]
+    return equilibrium.steady_motion(model, p, u0, f_n).x
+
+
+class Simulator:
+    """An integrator built once for a model, method, grid and tolerances; call it many times.
+
+    Parameters
+    ----------
+    model
+        The crane model.
+    t_grid
+        Output times, starting at 0.
+    method
+        ``"idas"`` or ``"cvodes"``.
+    rtol, atol
+        Integrator tolerances.
+    """
+
+    def __init__(self, model: CraneModel, t_grid: np.ndarray, method: str, rtol: float, atol: float):
+        if method not in METHODS:
+            raise ProblemError("simulation.method", f"is {method!r}; expected one of {METHODS}")
+        self.model, self.t_grid, self.method = model, np.asarray(t_grid, float), method
+        X = ca.SX.sym("X", 14)
+        fdot = ca.SX.sym("fdot", 2)
+        p = ca.SX.sym("p", len(model.parameter_names))
+        ode = ca.vertcat(model.f(X[:12], X[12:], p), fdot)
+        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
+        t0 = float(self.t_grid[0])
+        self._integrator = ca.integrator(
+            "sim", method, {"x": X, "u": fdot, "p": p, "ode": ode}, t0, list(self.t_grid[1:]), opts
+        )
+        self._torques = model.drive_torques.map(len(self.t_grid))
+        self._outputs = model.outputs.map(len(self.t_grid))
+
+    def run(self, x0: np.ndarray, p: np.ndarray, supply: SupplyProgram) -> Trajectory:
+        """Integrate from ``x0`` under ``supply`` and evaluate every model output."""
+        X0 = np.concatenate([x0, supply.f0])
+        start = time.perf_counter()
+        try:
+            res = self._integrator(x0=X0, p=p, u=supply.rate)
+        except RuntimeError as exc:
+            raise IntegrationError(_explain_failure(str(exc), self.method)) from None
+        wall = time.perf_counter() - start
+        X = np.hstack([X0[:, None], np.array(res["xf"])])
+        if not np.all(np.isfinite(X)):
+            k = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
+            raise IntegrationError(
+                f"the state became non-finite at t = {self.t_grid[k]:.4g} s (last finite state "
+                f"{_state_text(X[:12, k - 1])}); check the problem's stiffnesses and tolerances"
+            )
+        tau = np.array(self._torques(X[:12], X[12:], p))
+        y = np.array(self._outputs(X[:12], tau, p))
+        signals = dict(zip(self.model.output_names, y, strict=True))
+        signals["f1"], signals["f2"] = X[12], X[13]
+        stats = {"wall_time_s": wall, **_integrator_stats(self._integrator)}
+        steady = _steady_summary(self.model, p, X[5, -1], X[12:, -1])
+        return Trajectory(self.t_grid.copy(), signals, steady, self.method, stats)
+
+
+def simulate(
+    problem: Problem,
+    supply: SupplyProgram | None = None,
+    *,
+    method: str | None = None,
+    t_end: float | None = None,
+    x0: np.ndarray | None = None,
+) -> Trajectory:
+    """Simulate a problem; by default its direct-on-line start-up over ``simulation.t_end``.
+
+    Parameters
+    ----------
+    problem
+        Validated problem.
+    supply
+        Supply-frequency program on the output grid (default: direct-on-line).
+    method
+        Overrides ``simulation.method``.
+    t_end
+        Overrides ``simulation.t_end``.
+    x0
+        Initial state (default: from ``problem.initial``).
+
+    Raises
+    ------
+    IntegrationError
+        If the integrator fails; the message names the time and what to look at.
+    """
+    model = build_model(problem.model)
+    p = parameter_vector(problem)
+    grid = output_grid(problem, t_end)
+    s = problem.simulation
+    sim = Simulator(model, grid, method or s.method, s.rtol, s.atol)
+    if supply is None:
+        supply = SupplyProgram.direct_on_line(problem, len(grid) - 1)
+    return sim.run(initial_state(problem, model, p) if x0 is None else x0, p, supply)
+
+
+def _steady_summary(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) -> dict:
+    """Steady motion at the final supply frequencies, if there is one."""
+    try:
+        st = equilibrium.steady_motion(model, p, float(u), f)
+    except ProblemError:
+        return {}
+    y = np.array(model.outputs(st.x, st.tau, p)).ravel()
+    out = dict(zip(model.output_names, y, strict=True))
+    keys = ("phi_dot", "alpha_dot", "u_dot", "nu_r", "nu", "M_el1", "M_el2", "M1", "M2", "P1")
+    return {k: float(out[k]) for k in keys}
+
+
+def _integrator_stats(integrator: ca.Function) -> dict:
+    try:
+        st = integrator.stats()
+    except RuntimeError:
+        return {}
+    return {k: v for k, v in st.items() if isinstance(v, (int, float, bool, str))}
+
+
+def _explain_failure(text: str, method: str) -> str:
+    t = re.search(r"t\s*=\s*([-+0-9.eE]+)", text)
+    when = f" at t = {float(t.group(1)):.4g} s" if t else ""
+    first = text.strip().splitlines()[-1] if text.strip() else "no message"
+    return (
+        f"{method.upper()} failed{when}: {first}. Look at simulation.rtol/atol (too tight "
+        "for the state scale?), simulation.dt, and the stiffnesses C1, C2 and dampings b1, b2."
+    )
+
+
+def _state_text(x: np.ndarray) -> str:
+    names = ("alpha", "beta", "phi", "psi", "x", "u")
+    return ", ".join(f"{n}={v:.4g}" for n, v in zip(names, x[:6], strict=True))
