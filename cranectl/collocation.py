@@ -253,25 +253,36 @@ class Collocation:
         return np.array([0.0, *ca.collocation_points(self.degree, self.scheme)])
 
     def coefficients(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        r"""Return ``(C, D, B)``: :math:`C_{rj}=\ell_r'(\tau_j)`, :math:`D_r=\ell_r(1)`,
-        :math:`B_r=\int_0^1 \ell_r`, for the Lagrange basis on :attr:`tau`."""
+        r"""Return ``(C, D, B)`` of the Lagrange basis :math:`\ell_r` on :attr:`tau`.
+
+        :math:`C_{rj} = \ell_r'(\tau_j)` (derivative matrix) and
+        :math:`D_r = \ell_r(1)` (end-of-interval value).  The quadrature weights
+        :math:`B_j = \int_0^1 \hat\ell_j`, :math:`j = 1..d`, use the basis on the
+        collocation points *only* (the Runge-Kutta :math:`b`): integrating the
+        basis that includes :math:`\tau_0 = 0` would need :math:`L(x_{k,0})` too,
+        and its weight is only zero for :math:`d \ge 2`.  ``B`` is returned with a
+        leading 0 so that it is indexed like ``tau``.
+        """
         tau = self.tau
         n = tau.size
         C = np.zeros((n, n))
         D = np.zeros(n)
-        B = np.zeros(n)
         for r in range(n):
             basis = _lagrange_basis(tau, r)
             C[r, :] = basis.deriv()(tau)
             D[r] = basis(1.0)
-            integral = basis.integ()
-            B[r] = integral(1.0) - integral(0.0)
+        B = np.zeros(n)
+        for j in range(1, n):
+            integral = _lagrange_basis(tau[1:], j - 1).integ()
+            B[j] = integral(1.0) - integral(0.0)
         return C, D, B
 
 
 def _lagrange_basis(tau: FloatArray, r: int) -> np.polynomial.Polynomial:
     """Lagrange polynomial that is 1 at ``tau[r]`` and 0 at the other nodes."""
     others = np.delete(tau, r)
+    if others.size == 0:  # a single node: the constant 1
+        return np.polynomial.Polynomial([1.0])
     poly = np.polynomial.Polynomial.fromroots(others)
     return poly / poly(tau[r])
 
@@ -376,7 +387,9 @@ class OCPResult:
         """Interval index and normalised time in it; the last interval is closed."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         s = t / self.T * self.N
-        k = np.clip(np.floor(s).astype(int), 0, self.N - 1)
+        # Grid times like t_grid[k] map to k - 1e-15 in floating point; the small
+        # shift keeps u_at right-continuous there (x_at is continuous anyway).
+        k = np.clip(np.floor(s + 1e-9).astype(int), 0, self.N - 1)
         return k, s - k
 
     def x_at(self, t: ArrayLike) -> FloatArray:
@@ -400,9 +413,14 @@ class OCPResult:
 # --------------------------------------------------------------------------- #
 # Transcription
 # --------------------------------------------------------------------------- #
-#: IPOPT options used on top of the user's for warm starts.  Small pushes keep the
-#: previous point and multipliers instead of moving them into the interior, and a
-#: small initial barrier parameter avoids undoing the converged complementarity.
+#: IPOPT options used on top of the user's for warm starts.  The earlier point and
+#: its multipliers are taken as they are (tiny pushes into the interior), and the
+#: barrier parameter starts near its final value: with the default mu_init = 0.1
+#: IPOPT first moves away from the converged complementarity and needs about as
+#: many iterations as a cold start.  Measured on the container crane with target
+#: x1(t_f) = p, warm from p = 10: 0 iterations for the same p, 3-8 for p in
+#: [8, 14], against 21-22 cold.  Pass warm_start_options to tune (e.g. a larger
+#: mu_init if warm starts from far-off points fail).
 WARM_START_OPTIONS: dict[str, Any] = {
     "warm_start_init_point": "yes",
     "warm_start_bound_push": 1e-9,
@@ -410,7 +428,7 @@ WARM_START_OPTIONS: dict[str, Any] = {
     "warm_start_slack_bound_push": 1e-9,
     "warm_start_slack_bound_frac": 1e-9,
     "warm_start_mult_bound_push": 1e-9,
-    "mu_init": 1e-6,
+    "mu_init": 1e-8,
 }
 
 
@@ -453,7 +471,12 @@ class _RowBuilder:
         self.ub.append(np.tile(ub, ncol))
         # vec() is column-major: entry i is row i % m of column i // m.
         self.labels.append(
-            ([group] * (m * ncol), np.tile(np.arange(m), ncol), np.repeat(intervals, m), np.tile(scale, ncol))
+            (
+                [group] * (m * ncol),
+                np.tile(np.arange(m), ncol),
+                np.repeat(intervals, m),
+                np.tile(scale, ncol),
+            )
         )
 
     def build(self) -> tuple[ca.MX, FloatArray, FloatArray, _Rows]:
@@ -697,10 +720,22 @@ class Transcription:
             # A fixed x0 is a pair of equal bounds; IPOPT then removes the variables.
             x_lb[0] = x_ub[0] = self._x0 / self._sx
             x_group[0] = "initial"
-        lb = [x_lb.ravel(), np.tile(self._x_lb / self._sx, N * d), np.tile(self._u_lb / self._su, N)]
-        ub = [x_ub.ravel(), np.tile(self._x_ub / self._sx, N * d), np.tile(self._u_ub / self._su, N)]
+        lb = [
+            x_lb.ravel(),
+            np.tile(self._x_lb / self._sx, N * d),
+            np.tile(self._u_lb / self._su, N),
+        ]
+        ub = [
+            x_ub.ravel(),
+            np.tile(self._x_ub / self._sx, N * d),
+            np.tile(self._u_ub / self._su, N),
+        ]
         group = [x_group.ravel(), np.full(nx * N * d, "x_bound"), np.full(nu * N, "u_bound")]
-        index = [np.tile(np.arange(nx), N + 1), np.tile(np.arange(nx), N * d), np.tile(np.arange(nu), N)]
+        index = [
+            np.tile(np.arange(nx), N + 1),
+            np.tile(np.arange(nx), N * d),
+            np.tile(np.arange(nu), N),
+        ]
         interval = [
             np.minimum(np.repeat(np.arange(N + 1), nx), N - 1),
             np.repeat(np.arange(N * d) // d, nx),
@@ -896,7 +931,9 @@ def _violations(
     excess = np.nan_to_num(excess, nan=np.inf)  # a NaN constraint counts as violated
     found = []
     for i in np.flatnonzero(excess > tol):
-        found.append((str(rows.group[i]), int(rows.index[i]), float(excess[i]), int(rows.interval[i])))
+        found.append(
+            (str(rows.group[i]), int(rows.index[i]), float(excess[i]), int(rows.interval[i]))
+        )
     best: dict[tuple[str, int], tuple[float, int]] = {}
     for group, index, amount, interval in found:
         if (group, index) not in best or amount > best[(group, index)][0]:

@@ -31,9 +31,7 @@ class MassMatrixForm:
         return ca.solve(self.M, self.rhs)
 
 
-def mass_matrix_form(
-    T: ca.SX, P: ca.SX, R: ca.SX, Q: ca.SX, q: ca.SX, qd: ca.SX
-) -> MassMatrixForm:
+def mass_matrix_form(T: ca.SX, P: ca.SX, R: ca.SX, Q: ca.SX, q: ca.SX, qd: ca.SX) -> MassMatrixForm:
     """Derive ``M q̈ = rhs`` from the energies by automatic differentiation.
 
     Parameters

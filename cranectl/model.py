@@ -113,8 +113,11 @@ class CraneModel:
             "input_power", [x, tau, p], [ca.dot(Q, qd)], ["x", "tau", "p"], ["P_in"]
         )
         self.outputs = ca.Function(
-            "outputs", [x, tau, p], [self._signals(q, qd, qdd, tau, ps, T + P)],
-            ["x", "tau", "p"], ["y"],
+            "outputs",
+            [x, tau, p],
+            [self._signals(q, qd, qdd, tau, ps, T + P)],
+            ["x", "tau", "p"],
+            ["y"],
         )
 
     @staticmethod
@@ -133,12 +136,25 @@ class CraneModel:
         # (I₁ + J) ω̇ = M₁ − M₀ and M = M₀ + J ω̇ (J: column with the load at its radius).
         M_rigid = ps["M0"] + J_column / (ps["I1"] + J_column) * (tau[0] - ps["M0"])
         return ca.vertcat(
-            q, qd, qdd, tau[0], tau[1],
+            q,
+            qd,
+            qdd,
+            tau[0],
+            tau[1],
             ps["C1"] * (phi - alpha),
             ps["C2"] * ps["r"] * (ps["n"] * u - beta * ps["r"]),
             M_rigid,
-            nu, nu_dot, nu_ddot, nu_r, nu_t, nu_r_dot, nu_t_dot,
-            crane.vertical_coordinate(q, ps), tau[0] * qd[0], tau[1] * qd[1], energy,
+            nu,
+            nu_dot,
+            nu_ddot,
+            nu_r,
+            nu_t,
+            nu_r_dot,
+            nu_t_dot,
+            crane.vertical_coordinate(q, ps),
+            tau[0] * qd[0],
+            tau[1] * qd[1],
+            energy,
         )
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import re
 import types
 import typing
 import warnings
@@ -23,6 +24,8 @@ from typing import Any, Literal
 import yaml
 
 from .errors import ProblemError
+
+_YAML12_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
 # ---------------------------------------------------------------------------------------
 # Field constraints. `check` metadata names one of these; the loader applies it.
@@ -79,10 +82,12 @@ class ModelOptions:
 
     sway_damping: Literal["smooth", "paper"] = field(
         default="smooth",
-        metadata={"doc": "'paper': R = b nu_dot^2/2 (regularised); 'smooth': b (nu_r'^2+nu_t'^2)/2"},
+        metadata={
+            "doc": "'paper': R = b nu_dot^2/2 (regularised); 'smooth': b (nu_r'^2+nu_t'^2)/2"
+        },
     )
     sway_regularisation: float = _pos(
-        "rad", "eps in nu_eps = sqrt(nu^2 + eps^2) for the paper's damping form", default=1e-3
+        "rad", "eps in nu_eps = sqrt(nu^2 + eps^2) for the paper's damping form", default=1e-5
     )
     resistance: Literal["constant", "smooth_sign"] = field(
         default="constant",
@@ -110,7 +115,8 @@ class Motor:
     omega_n: float = _pos("rad/s", "nominal speed")
     f_n: float = _pos("Hz", "rated supply frequency", default=50.0)
     overload: float | None = _pos(
-        "-", "printed overload ratio lambda (used only if critical_slip_from = 'overload')",
+        "-",
+        "printed overload ratio lambda (used only if critical_slip_from = 'overload')",
         default=None,
     )
     critical_slip_from: Literal["torque_ratio", "overload"] = field(
@@ -221,7 +227,9 @@ def load_problem(path: str | Path, overrides: typing.Sequence[str] = ()) -> Prob
     return parse_problem(text, overrides, source=str(path))
 
 
-def parse_problem(text: str, overrides: typing.Sequence[str] = (), source: str = "<text>") -> Problem:
+def parse_problem(
+    text: str, overrides: typing.Sequence[str] = (), source: str = "<text>"
+) -> Problem:
     """Parse YAML text into a validated :class:`Problem` (see :func:`load_problem`)."""
     try:
         raw = yaml.safe_load(text)
@@ -271,7 +279,9 @@ def _build(cls: type, data: Any, path: str) -> Any:
     for key in data:
         if key not in fields:
             close = difflib.get_close_matches(str(key), list(fields), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; expected one of {sorted(fields)}"
+            hint = (
+                f"; did you mean '{close[0]}'?" if close else f"; expected one of {sorted(fields)}"
+            )
             raise ProblemError(_join(path, str(key)), f"unknown key{hint}")
     values = {}
     for name, f in fields.items():
@@ -299,8 +309,14 @@ def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
             raise ProblemError(path, f"is {value!r}; expected one of {list(args)}")
         return value
     if hint is float:
+        if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()):
+            # YAML 1.1 (PyYAML) reads 1e5 or 2.1e+5 without a dot as text; YAML 1.2 and
+            # every engineer read it as a number.
+            value = float(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ProblemError(path, f"is {_describe(value)}; expected a number ({_expected(f, hint)})")
+            raise ProblemError(
+                path, f"is {_describe(value)}; expected a number ({_expected(f, hint)})"
+            )
         value = float(value)
         if not math.isfinite(value):
             raise ProblemError(path, f"is {value}; expected a finite number")

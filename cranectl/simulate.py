@@ -9,7 +9,6 @@ reproduced exactly when its breakpoints lie on the output grid.
 
 from __future__ import annotations
 
-import re
 import time
 from dataclasses import dataclass
 
@@ -46,10 +45,25 @@ class SupplyProgram:
         f_n = [problem.motors.slew.f_n, problem.motors.hoist.f_n]
         return SupplyProgram(np.array(f_n, float), np.zeros((2, n_intervals)))
 
+    @property
+    def inputs(self) -> np.ndarray:
+        return self.rate
+
     @staticmethod
     def from_samples(t_grid: np.ndarray, f: np.ndarray) -> SupplyProgram:
         """Piecewise-linear reference through samples ``f (2, K+1)`` on the output grid."""
         return SupplyProgram(f[:, 0].copy(), np.diff(f, axis=1) / np.diff(t_grid))
+
+
+@dataclass(frozen=True)
+class TorqueProgram:
+    """Ideal torque sources: ``tau (2, K)`` [N m] at the mechanism axes on each output interval."""
+
+    tau: np.ndarray
+
+    @property
+    def inputs(self) -> np.ndarray:
+        return self.tau
 
 
 def output_grid(problem: Problem, t_end: float | None = None) -> np.ndarray:
@@ -85,47 +99,112 @@ class Simulator:
         ``"idas"`` or ``"cvodes"``.
     rtol, atol
         Integrator tolerances.
+    drive
+        ``"converter"``: Kloss motors fed with a :class:`SupplyProgram`; ``"torque"``: ideal
+        torque sources following a :class:`TorqueProgram`.
     """
 
-    def __init__(self, model: CraneModel, t_grid: np.ndarray, method: str, rtol: float, atol: float):
+    def __init__(
+        self,
+        model: CraneModel,
+        t_grid: np.ndarray,
+        method: str,
+        rtol: float,
+        atol: float,
+        drive: str = "converter",
+    ):
         if method not in METHODS:
             raise ProblemError("simulation.method", f"is {method!r}; expected one of {METHODS}")
         self.model, self.t_grid, self.method = model, np.asarray(t_grid, float), method
-        X = ca.SX.sym("X", 14)
-        fdot = ca.SX.sym("fdot", 2)
+        self.drive = drive
         p = ca.SX.sym("p", len(model.parameter_names))
-        ode = ca.vertcat(model.f(X[:12], X[12:], p), fdot)
-        opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 100000}
+        w = ca.SX.sym("w", 2)
+        if drive == "converter":
+            X = ca.SX.sym("X", 14)
+            ode = ca.vertcat(model.f(X[:12], X[12:], p), w)
+        elif drive == "torque":
+            X = ca.SX.sym("X", 12)
+            ode = model.f_torque(X, w, p)
+        else:
+            raise ValueError(f"unknown drive {drive!r}")
+        # Time-normalised copy (one interval of length h as [0, 1]) for locating failures.
+        h = ca.SX.sym("h")
+        self._unit_dae = {"x": X, "u": w, "p": ca.vertcat(p, h), "ode": h * ode}
+        # Steps between two outputs; the whole 30 s start-up takes ~3500.
+        self._opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 10000}
         t0 = float(self.t_grid[0])
         self._integrator = ca.integrator(
-            "sim", method, {"x": X, "u": fdot, "p": p, "ode": ode}, t0, list(self.t_grid[1:]), opts
+            "sim",
+            method,
+            {"x": X, "u": w, "p": p, "ode": ode},
+            t0,
+            list(self.t_grid[1:]),
+            self._opts,
         )
         self._torques = model.drive_torques.map(len(self.t_grid))
         self._outputs = model.outputs.map(len(self.t_grid))
 
-    def run(self, x0: np.ndarray, p: np.ndarray, supply: SupplyProgram) -> Trajectory:
-        """Integrate from ``x0`` under ``supply`` and evaluate every model output."""
-        X0 = np.concatenate([x0, supply.f0])
+    def run(
+        self, x0: np.ndarray, p: np.ndarray, program: SupplyProgram | TorqueProgram
+    ) -> Trajectory:
+        """Integrate from ``x0`` under ``program`` and evaluate every model output."""
+        converter = self.drive == "converter"
+        X0 = np.concatenate([x0, program.f0]) if converter else np.asarray(x0, float)
         start = time.perf_counter()
         try:
-            res = self._integrator(x0=X0, p=p, u=supply.rate)
+            res = self._integrator(x0=X0, p=p, u=program.inputs)
         except RuntimeError as exc:
-            raise IntegrationError(_explain_failure(str(exc), self.method)) from None
+            raise self._locate_failure(X0, p, program.inputs, str(exc)) from None
         wall = time.perf_counter() - start
         X = np.hstack([X0[:, None], np.array(res["xf"])])
-        if not np.all(np.isfinite(X)):
-            k = int(np.argmax(~np.all(np.isfinite(X), axis=0)))
-            raise IntegrationError(
-                f"the state became non-finite at t = {self.t_grid[k]:.4g} s (last finite state "
-                f"{_state_text(X[:12, k - 1])}); check the problem's stiffnesses and tolerances"
-            )
-        tau = np.array(self._torques(X[:12], X[12:], p))
+        self._check_domain(X)
+        if converter:
+            f = X[12:]
+            tau = np.array(self._torques(X[:12], f, p))
+        else:
+            f = np.full((2, X.shape[1]), np.nan)
+            tau = np.hstack([program.tau, program.tau[:, -1:]])
         y = np.array(self._outputs(X[:12], tau, p))
         signals = dict(zip(self.model.output_names, y, strict=True))
-        signals["f1"], signals["f2"] = X[12], X[13]
+        signals["f1"], signals["f2"] = f
         stats = {"wall_time_s": wall, **_integrator_stats(self._integrator)}
-        steady = _steady_summary(self.model, p, X[5, -1], X[12:, -1])
+        steady = _steady_summary(self.model, p, X[5, -1], f[:, -1]) if converter else {}
         return Trajectory(self.t_grid.copy(), signals, steady, self.method, stats)
+
+    def _check_domain(self, X: np.ndarray) -> None:
+        """Finite state, positive rope length and load radius at every output time."""
+        bad = ~np.all(np.isfinite(X), axis=0) | (X[5] <= 0) | (X[4] <= 0)
+        if bad.any():
+            k = int(np.argmax(bad))
+            what = "the state became non-finite"
+            if np.isfinite(X[5, k]) and X[5, k] <= 0:
+                what = "the rope length u reached zero (the load hit the boom tip)"
+            elif np.isfinite(X[4, k]) and X[4, k] <= 0:
+                what = "the load radius x reached zero (the load passed the slewing axis)"
+            raise IntegrationError(
+                f"{what} at t = {self.t_grid[k]:.4g} s; last valid state at "
+                f"t = {self.t_grid[max(k - 1, 0)]:.4g} s: {_state_text(X[:12, max(k - 1, 0)])}. "
+                "Check the initial rope length (initial.u0), the commanded hoisting and the "
+                "run time"
+            )
+
+    def _locate_failure(self, X0, p, inputs, text: str) -> IntegrationError:
+        """March interval by interval to find where the integrator gave up (failure path only)."""
+        X = np.asarray(X0, float)
+        step = ca.integrator("step", self.method, self._unit_dae, 0.0, 1.0, self._opts)
+        for k in range(len(self.t_grid) - 1):
+            t0, t1 = float(self.t_grid[k]), float(self.t_grid[k + 1])
+            try:
+                X = np.array(step(x0=X, p=np.append(p, t1 - t0), u=inputs[:, k])["xf"]).ravel()
+            except RuntimeError:
+                return IntegrationError(
+                    f"{self.method.upper()} failed between t = {t0:.4g} s and {t1:.4g} s "
+                    f"({_last_line(text)}); state at t = {t0:.4g} s: {_state_text(X[:12])}. "
+                    "Look at simulation.rtol/atol (too tight for the state scale?), the initial "
+                    "state, and the stiffnesses C1, C2 and dampings b1, b2 (a very stiff, "
+                    "undamped link needs tiny steps)"
+                )
+        return IntegrationError(f"{self.method.upper()} failed: {_last_line(text)}")
 
 
 def simulate(
@@ -186,14 +265,9 @@ def _integrator_stats(integrator: ca.Function) -> dict:
     return {k: v for k, v in st.items() if isinstance(v, (int, float, bool, str))}
 
 
-def _explain_failure(text: str, method: str) -> str:
-    t = re.search(r"t\s*=\s*([-+0-9.eE]+)", text)
-    when = f" at t = {float(t.group(1)):.4g} s" if t else ""
-    first = text.strip().splitlines()[-1] if text.strip() else "no message"
-    return (
-        f"{method.upper()} failed{when}: {first}. Look at simulation.rtol/atol (too tight "
-        "for the state scale?), simulation.dt, and the stiffnesses C1, C2 and dampings b1, b2."
-    )
+def _last_line(text: str) -> str:
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else "no message"
 
 
 def _state_text(x: np.ndarray) -> str:

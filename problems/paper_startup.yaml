@@ -34,7 +34,7 @@ model:
   # (nu_eps = sqrt(nu^2 + eps^2)) because nu = 0 at the initial state. tests/test_model.py
   # shows the two give the same start-up to within a stated tolerance.
   sway_damping: smooth
-  sway_regularisation: 1.0e-3   # rad (eps, used by 'paper' only)
+  sway_regularisation: 1.0e-5   # rad (eps, used by 'paper' only; tests/test_simulate.py shows its effect)
   resistance: constant          # -M0 on the column, as in the paper's eq. (1)
   resistance_speed_scale: 1.0e-3
 

@@ -1,0 +1,160 @@
+"""The ``cranectl`` command line: parse, run one verb, write outputs atomically, exit.
+
+Exit codes (see the README): 0 success, 2 bad input, 3 integration failure, 4 optimal
+control problem infeasible or not converged, 70 internal error, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+import traceback
+import warnings
+from pathlib import Path
+
+from . import errors
+from .io import atomic_write_bytes, json_text
+
+
+class Outputs:
+    """Files of one run, held in memory and published together at the end.
+
+    Nothing is written until :meth:`commit`, so a run that fails or is interrupted leaves
+    the output folder as it was; each file is then renamed into place atomically.
+    """
+
+    def __init__(self, folder: Path):
+        self.folder = Path(folder)
+        self.files: dict[str, bytes] = {}
+
+    def text(self, name: str, text: str) -> None:
+        self.files[name] = text.encode("utf-8")
+
+    def json(self, name: str, data: object) -> None:
+        self.text(name, json_text(data))
+
+    def figures(self, figures: dict) -> None:
+        for name, fig in figures.items():
+            buf = io.BytesIO()
+            fig.savefig(buf, format="png", dpi=150)
+            self.files[f"{name}.png"] = buf.getvalue()
+
+    def commit(self) -> list[Path]:
+        if self.folder.exists() and not self.folder.is_dir():
+            raise errors.ProblemError("--out", f"{self.folder} exists and is not a folder")
+        return [atomic_write_bytes(self.folder / n, data) for n, data in self.files.items()]
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .metrics import compute_metrics
+    from .plots import build_figures
+    from .problem import load_problem
+    from .simulate import simulate
+
+    problem = load_problem(args.problem, args.set)
+    tr = simulate(problem, method=args.method)
+    metrics = compute_metrics(tr)
+    out = Outputs(args.out)
+    out.text("trajectory.csv", tr.csv_text())
+    out.json("metrics.json", metrics)
+    out.figures(build_figures(tr))
+    written = out.commit()
+    _say(
+        args,
+        f"{problem.name}: {len(tr.t)} samples to t = {tr.t[-1]:g} s with "
+        f"{tr.method.upper()} in {tr.stats['wall_time_s'] * 1e3:.0f} ms",
+    )
+    for k, v in metrics.items():
+        _say(args, f"  {k:32s} {v if v is None else f'{v:.6g}'}")
+    _say(args, f"wrote {len(written)} files to {args.out}")
+    return errors.EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .derived import derived_quantities
+    from .problem import load_problem
+
+    problem = load_problem(args.problem, args.set)
+    print(f"{args.problem}: valid ({problem.name})")
+    for name, (value, unit, formula) in derived_quantities(problem).items():
+        print(f"  {name:32s} {value:12.6g} {unit:6s}  {formula}")
+    return errors.EXIT_OK
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .problem import load_problem
+    from .reproduction import markdown_table
+    from .simulate import simulate
+
+    print(markdown_table(simulate(load_problem(args.problem, args.set))), end="")
+    return errors.EXIT_OK
+
+
+def _say(args: argparse.Namespace, text: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(text)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cranectl", description="Boom-crane dynamics and optimal start-up (CasADi)."
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("problem", help="problem file (YAML)")
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a problem-file value by dotted key, e.g. crane.m=3000 (repeatable)",
+        )
+
+    sim = sub.add_parser("simulate", help="simulate the direct-on-line start-up")
+    common(sim)
+    sim.add_argument("--out", required=True, type=Path, help="output folder")
+    sim.add_argument("--method", choices=("idas", "cvodes"), help="integrator (default: file)")
+    sim.add_argument("--quiet", action="store_true", help="print nothing on success")
+    sim.set_defaults(run=_cmd_simulate)
+
+    rep = sub.add_parser("reproduce", help="print the 'paper vs cranectl' table (Markdown)")
+    common(rep)
+    rep.set_defaults(run=_cmd_reproduce)
+
+    chk = sub.add_parser("check", help="validate a problem file and print derived quantities")
+    common(chk)
+    chk.set_defaults(run=_cmd_check)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``cranectl`` console script; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+
+    def show_warning(message, category, filename, lineno, file=None, line=None):
+        print(f"warning: {message}", file=sys.stderr)
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = show_warning
+            return args.run(args)
+    except errors.CraneError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("interrupted: nothing was written", file=sys.stderr)
+        return errors.EXIT_INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 - the last line of defence
+        if args.debug:
+            traceback.print_exc()
+        print(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug)", file=sys.stderr)
+        return errors.EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())

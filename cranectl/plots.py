@@ -1,0 +1,332 @@
+"""Report figures in the layout of the paper's Figs. 2-8, plus a start-up-time trade-off plot.
+
+Figures are built with :class:`matplotlib.figure.Figure` on a
+:class:`~matplotlib.backends.backend_agg.FigureCanvasAgg` directly, never through
+``pyplot``: importing this module selects no backend and touches no global state, and it
+works without a display.
+
+Every figure is declared in :data:`FIGURES` (file name, title, panels); :func:`build_figures`
+turns the table into Figure objects and :func:`save_figures` writes them as 150 dpi PNGs,
+each through :func:`cranectl.io.atomic_write_bytes` so a crash never leaves a half-written
+file.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .io import atomic_write_bytes
+from .trajectory import Trajectory
+
+#: Resolution of the written PNGs.
+DPI = 150
+
+#: Fixed colours for the strategies compared in the reports, so a strategy has the same
+#: colour in every figure of every run; other labels take :data:`_FALLBACK_COLOURS` in order.
+STRATEGY_COLOURS = {
+    "direct-on-line": "tab:red",
+    "linear ramp": "tab:blue",
+    "optimal": "tab:green",
+}
+_FALLBACK_COLOURS = (
+    "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray",
+)  # fmt: skip
+_SINGLE_COLOUR = "black"
+
+_KILO = 1e-3  # N m -> kN m, W -> kW
+
+
+class Panel(NamedTuple):
+    """One axes of a figure: a signal of a :class:`Trajectory` against time.
+
+    Attributes
+    ----------
+    signal : str
+        Name in :attr:`Trajectory.signals`.
+    title : str
+        What the panel shows (printed after the panel letter).
+    ylabel : str
+        Axis label, with the unit of the *plotted* values.
+    scale : float
+        Factor from the SI signal to the plotted values (``1e-3`` for kN m or kW).
+    """
+
+    signal: str
+    title: str
+    ylabel: str
+    scale: float = 1.0
+
+
+class FigureSpec(NamedTuple):
+    """One figure: its file name (without ``.png``), title, panels and grid columns."""
+
+    name: str
+    title: str
+    panels: tuple[Panel, ...]
+    ncols: int = 1
+
+
+#: The figures written by :func:`save_figures`, in order.
+FIGURES: tuple[FigureSpec, ...] = (
+    FigureSpec("fig2_drive_speeds", "Angular speeds of the drives", (
+        Panel("alpha_dot", "slewing drive", r"$\dot\alpha$ [rad/s]"),
+        Panel("beta_dot", "hoisting drum", r"$\dot\beta$ [rad/s]"),
+    )),
+    FigureSpec("fig3_drive_accelerations", "Angular accelerations of the drives", (
+        Panel("alpha_ddot", "slewing drive", r"$\ddot\alpha$ [rad/s$^2$]"),
+        Panel("beta_ddot", "hoisting drum", r"$\ddot\beta$ [rad/s$^2$]"),
+    )),
+    FigureSpec("fig4_column", "Slewing column (crane's slewing part)", (
+        Panel("phi_dot", "angular speed", r"$\dot\varphi$ [rad/s]"),
+        Panel("phi_ddot", "angular acceleration", r"$\ddot\varphi$ [rad/s$^2$]"),
+    )),
+    FigureSpec("fig5_load_radial", "Radial motion of the load", (
+        Panel("x_dot", "radial velocity", r"$\dot x$ [m/s]"),
+        Panel("x_ddot", "radial acceleration", r"$\ddot x$ [m/s$^2$]"),
+    )),
+    FigureSpec("fig6_rope_deviation", "Deviation of the rope from the vertical", (
+        Panel("nu", "deviation angle", r"$\nu$ [rad]"),
+        Panel("nu_dot", "angular speed", r"$\dot\nu$ [rad/s]"),
+        Panel("nu_ddot", "angular acceleration", r"$\ddot\nu$ [rad/s$^2$]"),
+    )),
+    FigureSpec("fig7_torques", "Torques in the slewing mechanism", (
+        Panel("M1", "driving torque at the slewing axis", r"$M_1$ [kN$\cdot$m]", _KILO),
+        Panel(
+            "M_el1", r"elastic torque $C_1(\varphi-\alpha)$ on the drive",
+            r"$M_{el1}$ [kN$\cdot$m]", _KILO,
+        ),
+    )),
+    FigureSpec("fig8_power", "Power of the slewing drive", (
+        Panel("P1", "slewing drive power", r"$P_1$ [kW]", _KILO),
+    )),
+    FigureSpec("commands", "Drive commands: supply frequencies and drive torques", (
+        Panel("f1", "slewing supply frequency", r"$f_1$ [Hz]"),
+        Panel("f2", "hoisting supply frequency", r"$f_2$ [Hz]"),
+        Panel("M1", "slewing drive torque (column axis)", r"$M_1$ [kN$\cdot$m]", _KILO),
+        Panel("M2", "hoisting drive torque (drum axis)", r"$M_2$ [kN$\cdot$m]", _KILO),
+    ), ncols=2),
+)  # fmt: skip
+
+
+def label_colours(labels: Sequence[str]) -> dict[str, str]:
+    """Colour for each label: fixed for known strategies, fallback palette in order otherwise.
+
+    Parameters
+    ----------
+    labels
+        Curve labels in plotting order.
+
+    Returns
+    -------
+    dict
+        ``label -> matplotlib colour``.
+    """
+    colours = {}
+    fallback = iter(_FALLBACK_COLOURS * (len(labels) // len(_FALLBACK_COLOURS) + 1))
+    for label in labels:
+        colours[label] = STRATEGY_COLOURS.get(label) or next(fallback)
+    return colours
+
+
+def _as_mapping(trajectories: Mapping[str, Trajectory] | Trajectory) -> dict[str, Trajectory]:
+    if isinstance(trajectories, Trajectory):
+        return {"": trajectories}
+    if not trajectories:
+        raise ValueError("no trajectories to plot")
+    for label, tr in trajectories.items():
+        if not isinstance(tr, Trajectory):
+            raise TypeError(f"trajectory {label!r} is a {type(tr).__name__}, not a Trajectory")
+    return dict(trajectories)
+
+
+def _new_figure(nrows: int, ncols: int, height: float | None = None) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=(6.4 * ncols, height or 1.0 + 2.4 * nrows))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
+    return fig, axes
+
+
+def _mark_hold(ax, hold_start: float, t_end: float) -> None:
+    ax.axvspan(hold_start, max(t_end, hold_start), color="0.92", zorder=0, label="_hold phase")
+    ax.axvline(hold_start, color="0.3", linestyle="--", linewidth=1.0, label="_hold start")
+
+
+def _build_one(
+    spec: FigureSpec,
+    curves: dict[str, Trajectory],
+    colours: dict[str, str],
+    legend: bool,
+    hold_start: float | None,
+) -> Figure:
+    nrows = -(-len(spec.panels) // spec.ncols)
+    fig, axes = _new_figure(nrows, spec.ncols)
+    t_start = min(float(tr.t[0]) for tr in curves.values())
+    t_end = max(float(tr.t[-1]) for tr in curves.values())
+    lettered = len(spec.panels) > 1
+    for k, ax in enumerate(axes.flat):
+        if k >= len(spec.panels):
+            ax.set_visible(False)
+            continue
+        panel = spec.panels[k]
+        if hold_start is not None:
+            _mark_hold(ax, hold_start, t_end)
+        for label, tr in curves.items():
+            if panel.signal not in tr.signals:
+                raise KeyError(f"trajectory {label!r} has no signal {panel.signal!r}")
+            y = np.asarray(tr[panel.signal], dtype=float) * panel.scale
+            ax.plot(tr.t, y, color=colours[label], linewidth=1.2, label=label or "_nolegend_")
+        letter = f"({chr(ord('a') + k)}) " if lettered else ""
+        ax.set_title(letter + panel.title, loc="left", fontsize="medium")
+        ax.set_ylabel(panel.ylabel)
+        ax.grid(True, linewidth=0.5, alpha=0.6)
+        ax.set_xlim(t_start, t_end)
+        # The last visible axes of each column carries the time label.
+        if k + spec.ncols >= len(spec.panels):
+            ax.set_xlabel("time $t$ [s]")
+            ax.xaxis.set_tick_params(labelbottom=True)
+    if legend:
+        first = axes.flat[0]
+        handles, labels = first.get_legend_handles_labels()
+        if hold_start is not None:
+            handles.append(first.patches[0])
+            labels.append(f"hold from t = {hold_start:g} s")
+        first.legend(handles, labels, loc="best", fontsize="small")
+    fig.suptitle(spec.title)
+    fig.tight_layout()
+    return fig
+
+
+def build_figures(
+    trajectories: Mapping[str, Trajectory] | Trajectory,
+    *,
+    hold_start: float | None = None,
+) -> dict[str, Figure]:
+    """Build the figures of :data:`FIGURES` without writing anything.
+
+    Parameters
+    ----------
+    trajectories
+        One trajectory (single black curves, no legend) or ``label -> trajectory`` (one
+        curve per label, overlaid, with a legend in the first panel of each figure).
+    hold_start
+        Time [s] the hold phase starts; marked by a dashed line and a shaded band to the
+        end of the plot. ``None``: no marking.
+
+    Returns
+    -------
+    dict
+        ``figure name -> Figure`` in the order of :data:`FIGURES`.
+
+    Raises
+    ------
+    ValueError
+        For an empty mapping.
+    KeyError
+        If a trajectory lacks a plotted signal.
+    """
+    curves = _as_mapping(trajectories)
+    legend = not isinstance(trajectories, Trajectory)
+    colours = label_colours(list(curves)) if legend else {"": _SINGLE_COLOUR}
+    return {spec.name: _build_one(spec, curves, colours, legend, hold_start) for spec in FIGURES}
+
+
+def render_png(fig: Figure) -> bytes:
+    """The figure as PNG bytes at :data:`DPI`."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def save_figures(
+    trajectories: Mapping[str, Trajectory] | Trajectory,
+    out_dir: Path,
+    *,
+    prefix: str = "",
+    hold_start: float | None = None,
+) -> list[Path]:
+    """Write the figures of :data:`FIGURES` as PNGs (see :func:`build_figures`).
+
+    Parameters
+    ----------
+    trajectories
+        One trajectory or ``label -> trajectory`` to overlay.
+    out_dir
+        Folder, created if missing.
+    prefix
+        Prepended to every file name: ``{prefix}fig2_drive_speeds.png``.
+    hold_start
+        Start of the hold phase [s] to mark, or ``None``.
+
+    Returns
+    -------
+    list of Path
+        The written files, in the order of :data:`FIGURES`.
+    """
+    out_dir = Path(out_dir)
+    written = []
+    for name, fig in build_figures(trajectories, hold_start=hold_start).items():
+        written.append(atomic_write_bytes(out_dir / f"{prefix}{name}.png", render_png(fig)))
+    return written
+
+
+def trade_off_figure(points: Sequence[Mapping], out_path: Path) -> Path:
+    """Plot peak elastic torque and residual sway against the start-up time, per strategy.
+
+    Parameters
+    ----------
+    points
+        One mapping per swept case with keys ``final_time_s`` [s], ``strategy`` (e.g.
+        ``"optimal"``, ``"linear ramp"``), ``peak_elastic_torque_slew_Nm`` [N m] and
+        ``residual_sway_rad`` [rad]. Order does not matter; points are sorted by time.
+    out_path
+        PNG file to write (atomically); its folder is created if missing.
+
+    Returns
+    -------
+    Path
+        ``out_path``.
+
+    Notes
+    -----
+    The sway axis is logarithmic: a residual sway of exactly 0 cannot be shown and is
+    left out of the line.
+    """
+    if not points:
+        raise ValueError("no sweep points to plot")
+    strategies = list(dict.fromkeys(str(p["strategy"]) for p in points))
+    colours = label_colours(strategies)
+    fig, axes = _new_figure(1, 2, height=4.5)
+    ax_torque, ax_sway = axes.flat
+    for strategy in strategies:
+        mine = sorted(
+            (p for p in points if str(p["strategy"]) == strategy),
+            key=lambda p: float(p["final_time_s"]),
+        )
+        t = np.array([float(p["final_time_s"]) for p in mine])
+        torque = np.array([float(p["peak_elastic_torque_slew_Nm"]) for p in mine]) * _KILO
+        sway = np.array([float(p["residual_sway_rad"]) for p in mine])
+        style = dict(color=colours[strategy], marker="o", linewidth=1.2, label=strategy)
+        ax_torque.plot(t, torque, **style)
+        ax_sway.plot(t, np.where(sway > 0, sway, np.nan), **style)
+    ax_torque.set_title(
+        "(a) peak elastic torque in the slewing drive", loc="left", fontsize="medium"
+    )
+    ax_torque.set_ylabel(r"$\max|M_{el1}|$ [kN$\cdot$m]")
+    ax_sway.set_title("(b) residual load sway", loc="left", fontsize="medium")
+    ax_sway.set_ylabel("residual sway [rad]")
+    ax_sway.set_yscale("log")
+    for ax in axes.flat:
+        ax.set_xlabel("start-up time $T$ [s]")
+        ax.grid(True, linewidth=0.5, alpha=0.6)
+        ax.xaxis.set_tick_params(labelbottom=True)
+    ax_torque.legend(fontsize="small")
+    fig.suptitle("Start-up time trade-off: transmission load vs. residual sway")
+    fig.tight_layout()
+    return atomic_write_bytes(Path(out_path), render_png(fig))
