@@ -71,6 +71,37 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return errors.EXIT_OK
 
 
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from .optimal import Optimizer, WarmStart, controls_csv
+    from .plots import build_figures
+    from .problem import load_problem
+
+    problem = load_problem(args.problem, args.set)
+    warm = WarmStart.load(args.warm_start) if args.warm_start else None
+    _say(args, f"{problem.name}: building the optimal control problem ...")
+    optimizer = Optimizer(problem, verbose=not args.quiet)
+    result = optimizer.solve(warm_start=warm)
+    out = Outputs(args.out)
+    out.text("controls.csv", controls_csv(result))
+    out.text("trajectory.csv", result.trajectory.csv_text())
+    out.json("metrics.json", result.metrics)
+    out.json("solver.json", result.solver_summary())
+    out.files["solution.npz"] = WarmStart.from_result(result.solution).npz_bytes()
+    out.figures(build_figures(result.trajectory, hold_start=result.final_time))
+    written = out.commit()
+    s = result.solver_summary()
+    _say(
+        args,
+        f"{s['status']} in {s['iterations']} iterations: build {s['build_time_s']:.2f} s, "
+        f"solve {s['solve_time_s']:.2f} s; re-simulation deviation "
+        f"{s['max_relative_deviation']:.2e} of the state ranges",
+    )
+    for k, v in result.metrics.items():
+        _say(args, f"  {k:32s} {v if v is None else f'{v:.6g}'}")
+    _say(args, f"wrote {len(written)} files to {args.out}")
+    return errors.EXIT_OK
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from .derived import derived_quantities
     from .problem import load_problem
@@ -119,6 +150,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--method", choices=("idas", "cvodes"), help="integrator (default: file)")
     sim.add_argument("--quiet", action="store_true", help="print nothing on success")
     sim.set_defaults(run=_cmd_simulate)
+
+    opt = sub.add_parser(
+        "optimize", help="solve the optimal start-up/braking/cycle and re-simulate"
+    )
+    common(opt)
+    opt.add_argument("--out", required=True, type=Path, help="output folder")
+    opt.add_argument(
+        "--warm-start",
+        type=Path,
+        metavar="NPZ",
+        help="solution.npz of an earlier run on the same grid",
+    )
+    opt.add_argument("--quiet", action="store_true", help="no solver progress, no summary")
+    opt.set_defaults(run=_cmd_optimize)
 
     rep = sub.add_parser("reproduce", help="print the 'paper vs cranectl' table (Markdown)")
     common(rep)

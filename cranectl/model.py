@@ -68,6 +68,8 @@ class CraneModel:
         ``(x[12], tau[2], p) -> signals[len(OUTPUTS)]``.
     mass_matrix : casadi.Function
         ``(q[6], p) -> M[6x6]``, ``M = ∂²T/∂q̇²``.
+    sway : casadi.Function
+        ``(x[12], p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``, the cheap sway signals for the optimiser.
     energy, rayleigh, input_power : casadi.Function
         ``T + P``; ``R``; ``Q·q̇`` (power of drive torques and resistance).
     """
@@ -111,6 +113,14 @@ class CraneModel:
         self.rayleigh = ca.Function("rayleigh", [x, p], [R], ["x", "p"], ["R"])
         self.input_power = ca.Function(
             "input_power", [x, tau, p], [ca.dot(Q, qd)], ["x", "tau", "p"], ["P_in"]
+        )
+        nu_r, nu_t = crane.sway_components(q, ps)
+        self.sway = ca.Function(
+            "sway",
+            [x, p],
+            [ca.vertcat(nu_r, nu_t, ca.jtimes(nu_r, q, qd), ca.jtimes(nu_t, q, qd))],
+            ["x", "p"],
+            ["nu_r_t_and_rates"],
         )
         self.outputs = ca.Function(
             "outputs",

@@ -181,6 +181,99 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class CollocationSettings:
+    """Transcription of the optimal control problem."""
+
+    scheme: Literal["radau", "legendre"] = field(
+        default="radau", metadata={"doc": "Radau IIA (stiffly accurate) or Gauss-Legendre"}
+    )
+    degree: int | float = _pos("-", "collocation polynomial degree", _positive_int, default=3)
+    intervals: int | float = _pos("-", "number of intervals N", _positive_int, default=100)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Path constraints an engineer would demand (all symmetric, +-value)."""
+
+    slip_margin: float = _pos(
+        "-",
+        "|slip speed| <= margin * critical slip speed (stable Kloss branch)",
+        _fraction,
+        default=0.8,
+    )
+    torque_rate_slew: float = _pos("N m/s", "|dM1/dt| at the column axis", default=2.0e5)
+    torque_rate_hoist: float = _pos("N m/s", "|dM2/dt| at the drum axis", default=2.0e5)
+    frequency_rate: float = _pos("Hz/s", "|df/dt| of both converter references", default=20.0)
+    frequency_max: float = _pos("Hz", "|f| of both converter references", default=60.0)
+    sway: float = _pos("rad", "rope deviation nu", default=0.05)
+    elastic_torque_slew: float | None = _pos(
+        "N m", "|M_el1| in the slewing transmission (none: unbounded)", default=None
+    )
+    slew_speed: float = _pos("rad/s", "|phi_dot| of the column", default=0.1)
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Cost: integral over the manoeuvre of the weighted, normalised terms (see optimal.py)."""
+
+    sway_rate: float = _pos("-", "(nu_r'^2 + nu_t'^2) / (0.01 rad/s)^2", _nonneg, default=1.0)
+    elastic: float = _pos(
+        "-", "transmission oscillation ((alpha'-phi')/0.01 rad/s)^2", _nonneg, default=1.0
+    )
+    peak_torque: float = _pos(
+        "-",
+        "peak |M_el1| / 10 kN m (min-max: the largest elastic torque itself)",
+        _nonneg,
+        default=1.0,
+    )
+    torque: float = _pos(
+        "-", "elastic-torque excess ((M_el1 - M_el1_end) / 10 kN m)^2", _nonneg, default=0.0
+    )
+    smoothness: float = _pos("-", "sum (f_i' / 1 Hz/s)^2 of the references", _nonneg, default=0.01)
+    time: float = _pos(
+        "1/s", "weight of T itself when the final time is free", _nonneg, default=1.0
+    )
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where the manoeuvre ends (braking and cycle)."""
+
+    slew_angle: float | None = _pos("rad", "column angle at the end, from phi(0) = 0", default=None)
+    lowering: float | None = _pos("m", "rope paid out during the manoeuvre", _nonneg, default=None)
+
+
+@dataclass(frozen=True)
+class Optimal:
+    """The optimal control problem of ``cranectl optimize``.
+
+    ``kind``: 'startup' ends on the steady-motion manifold at the rated frequencies;
+    'braking' and 'cycle' end at rest (cycle: at ``target.slew_angle`` with
+    ``target.lowering`` paid out; braking: at ``target.slew_angle``).
+    """
+
+    kind: Literal["startup", "braking", "cycle"] = field(metadata={"doc": "manoeuvre"})
+    final_time: float = _pos("s", "duration of the manoeuvre (the upper bound if free)")
+    free_final_time: bool = field(
+        default=False, metadata={"doc": "minimise time subject to the residual-sway bound"}
+    )
+    min_final_time: float = _pos("s", "lower bound of a free final time", default=1.0)
+    residual_sway: float = _pos(
+        "rad", "bound on the terminal sway deviation (free final time)", default=1e-4
+    )
+    hold: float | None = _pos(
+        "s",
+        "hold phase re-simulated after the manoeuvre (default: 2.5 pendulum periods)",
+        default=None,
+    )
+    collocation: CollocationSettings = field(default_factory=CollocationSettings)
+    limits: Limits = field(default_factory=Limits)
+    weights: Weights = field(default_factory=Weights)
+    target: Target = field(default_factory=Target)
+    ipopt: dict = field(default_factory=dict, metadata={"doc": "extra IPOPT options"})
+
+
+@dataclass(frozen=True)
 class Problem:
     """One crane and what to do with it; the single source of parameters."""
 
@@ -191,7 +284,7 @@ class Problem:
     initial: Initial
     simulation: Simulation
     description: str = ""
-    optimal: dict | None = None
+    optimal: Optimal | None = None
 
     def replace(self, **changes: Any) -> Problem:
         """A copy with whole sections replaced (see :func:`with_overrides` for dotted keys)."""
@@ -217,26 +310,58 @@ def load_problem(path: str | Path, overrides: typing.Sequence[str] = ()) -> Prob
     ProblemError
         For anything wrong with the file or the overrides; the message names the key.
     """
-    path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ProblemError("", f"problem file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemError("", f"cannot read problem file {path}: {exc}") from None
-    return parse_problem(text, overrides, source=str(path))
+    raw = _read_raw(Path(path), ())
+    return _validate(raw, overrides)
 
 
 def parse_problem(
     text: str, overrides: typing.Sequence[str] = (), source: str = "<text>"
 ) -> Problem:
     """Parse YAML text into a validated :class:`Problem` (see :func:`load_problem`)."""
+    return _validate(_parse_raw(text, source), overrides)
+
+
+def _read_raw(path: Path, chain: tuple[Path, ...]) -> dict:
+    """The file's mapping, merged onto the file it ``extends`` (a path relative to it)."""
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ProblemError("", f"problem file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemError("", f"cannot read problem file {path}: {exc}") from None
+    raw = _parse_raw(text, str(path))
+    base = raw.pop("extends", None)
+    if base is None:
+        return raw
+    if not isinstance(base, str):
+        raise ProblemError("extends", f"is {_describe(base)}; expected a file name")
+    base_path = (path.parent / base).resolve()
+    if base_path in chain or base_path == path.resolve():
+        raise ProblemError("extends", f"{base} extends itself (through {path})")
+    return _merge(_read_raw(base_path, (*chain, path.resolve())), raw)
+
+
+def _merge(base: dict, top: dict) -> dict:
+    out = dict(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _parse_raw(text: str, source: str) -> dict:
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ProblemError("", f"{source} is not valid YAML: {exc}") from None
     if not isinstance(raw, dict):
-        raise ProblemError("", f"{source} must be a mapping of sections, got {type(raw).__name__}")
+        raise ProblemError("", f"{source} must be a mapping of sections, got {_describe(raw)}")
+    return raw
+
+
+def _validate(raw: dict, overrides: typing.Sequence[str]) -> Problem:
     for item in overrides:
         _apply_override(raw, item)
     problem = _build(Problem, raw, "")
@@ -297,13 +422,19 @@ def _build(cls: type, data: Any, path: str) -> Any:
 def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
+    if origin in (typing.Union, types.UnionType) and type(None) in args:
+        if value is None:
             return None
         (hint,) = [a for a in args if a is not type(None)]
         origin, args = typing.get_origin(hint), typing.get_args(hint)
     if dataclasses.is_dataclass(hint):
         return _build(hint, value, path)
+    if hint == (int | float):  # an integer count, checked by the field's constraint
+        hint = float
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ProblemError(path, f"is {_describe(value)}; expected true or false")
+        return value
     if origin is Literal:
         if value not in args:
             raise ProblemError(path, f"is {value!r}; expected one of {list(args)}")

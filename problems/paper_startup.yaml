@@ -83,3 +83,29 @@ simulation:
   method: idas
   rtol: 1.0e-8
   atol: 1.0e-10
+
+# The optimal start-up (cranectl optimize / compare). The issue asked for <= 15 s; with the
+# elastic torque held to 85 kN m and the sway to 0.03 rad that is not reachable for this
+# crane: the minimum time under those bounds (free final time, residual sway <= 1e-3 rad)
+# is 17.3 s (README, "Optimal start-up"), so the start-up is given 20 s.
+optimal:
+  kind: startup
+  final_time: 20        # s
+  collocation:
+    scheme: radau       # Radau IIA: stiffly accurate (the rope's overdamped mode is ~1 ms)
+    degree: 3
+    intervals: 100
+  limits:
+    slip_margin: 0.8          # stay on the stable Kloss branch, |slip| <= 0.8 s_cr
+    torque_rate_slew: 2.0e+5  # N m/s at the column axis
+    torque_rate_hoist: 2.0e+5 # N m/s at the drum
+    frequency_rate: 20        # Hz/s
+    frequency_max: 60         # Hz
+    sway: 0.05                # rad
+    slew_speed: 0.1           # rad/s
+  weights:
+    peak_torque: 1.0    # min-max of |M_el1|
+    sway_rate: 1.0
+    elastic: 1.0
+    torque: 0.0
+    smoothness: 0.01

@@ -1,0 +1,377 @@
+"""The crane's optimal control problem, stated on the model's own Functions.
+
+This module turns a :class:`~cranectl.problem.Problem` with an ``optimal:`` section into a
+model-agnostic :class:`~cranectl.collocation.OCP`; it knows the crane, not the
+transcription. The OCP state is the model state extended by the two converter references,
+``X = (x, f₁, f₂)``; the control is their rate ``w = ḟ`` (piecewise constant), so the
+references are continuous and piecewise linear, the drive torques are continuous and the
+Kloss motors can actually produce them. The drive torques are the Kloss torques of those
+references, so an optimal profile is commandable by construction.
+
+The OCP parameter vector is ``P = (p, X_init, φ_T, u_T)``: the crane's parameters, the
+initial state and the targets. Re-solving for another crane (load mass, rope length) only
+changes ``P``; nothing is rebuilt.
+
+Cost (integrated over the manoeuvre, divided by its nominal duration ``T_n``)::
+
+    L = w_s (ν̇_r² + ν̇_t²)/ν̇_0² + w_e ((α̇ − φ̇)/ω_0)² + w_M ((M_el1 − M_el1,end)/M_0)²
+        + w_m Σ (ḟ_i/ḟ_0)²
+
+with normalisations ``ν̇_0 = ω_0 = 0.01 rad/s``, ``M_0 = 10 kN·m`` and ``ḟ_0 = 1 Hz/s`` (so
+the weights in the problem file are dimensionless), plus ``w_t T`` when the final time is
+free. The sway-rate term keeps the load quiet; ``(α̇ − φ̇) = −Ṁ_el1/C1`` is the rate of the
+elastic torque, so ``w_e`` damps its oscillation; ``w_M`` penalises the elastic torque's
+excess over the torque the manoeuvre ends with (the acceleration torque: spread evenly, its
+peak is least).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from . import drives, equilibrium
+from .collocation import OCP, Collocation, ControlRate, Guess
+from .errors import ProblemError
+from .model import CraneModel, build_model, parameter_vector
+from .problem import Optimal, Problem
+from .simulate import Simulator, SupplyProgram, initial_state
+
+N_X = 14  # model state (12) + converter references (2)
+N_OCP = N_X + 1  # + the peak elastic torque, a constant the optimiser chooses (min-max)
+_NU_DOT_0 = 0.01  # rad/s, normalisation of the sway-rate weight
+_OMEGA_0 = 0.01  # rad/s, normalisation of the transmission-oscillation weight
+_FDOT_0 = 1.0  # Hz/s, normalisation of the smoothness weight
+_TORQUE_0 = 1e4  # N m, normalisation of the elastic-torque weight
+_GUESS_RAMP_FRACTION = 0.6
+
+#: Typical magnitudes of X for the NLP's variable scaling.
+_X_SCALE = np.array(
+    [1.0, 100.0, 1.0, 1.0, 10.0, 10.0, 0.1, 1.0, 0.1, 0.1, 0.1, 0.1, 50.0, 50.0, 1e5]
+)
+
+
+@dataclass(frozen=True)
+class CraneOCP:
+    """A crane OCP ready for transcription.
+
+    Attributes
+    ----------
+    ocp
+        The model-agnostic statement.
+    parameters
+        Numeric ``P`` for this problem.
+    X_init
+        Initial state including the converter references.
+    guess
+        Initial guess, from a simulation of linear reference ramps.
+    settings
+        The problem file's ``optimal:`` section.
+    """
+
+    ocp: OCP
+    parameters: np.ndarray
+    X_init: np.ndarray
+    guess: Guess
+    settings: Optimal
+    method: Collocation
+
+
+def pendulum_period(problem: Problem) -> float:
+    """Small-sway period ``2π √(u0/g)`` [s]."""
+    return 2 * math.pi * math.sqrt(problem.initial.u0 / problem.crane.g)
+
+
+def hold_duration(problem: Problem) -> float:
+    """Re-simulated hold after the manoeuvre: the file's value, default 2.5 pendulum periods."""
+    opt = _settings(problem)
+    return 2.5 * pendulum_period(problem) if opt.hold is None else opt.hold
+
+
+def _settings(problem: Problem) -> Optimal:
+    if problem.optimal is None:
+        raise ProblemError("optimal", "missing: this problem file has no optimal control section")
+    return problem.optimal
+
+
+def initial_references(problem: Problem, model: CraneModel, p: np.ndarray, x0: np.ndarray):
+    """Converter references at t = 0.
+
+    Start-up and cycle start at rest: the references are the ones whose Kloss torques hold
+    the elastic torques on the drives, ``M_i = −M_el,i`` (so no drive is jerked at t = 0).
+    Braking starts in steady motion at the rated frequencies.
+    """
+    opt = _settings(problem)
+    if opt.kind == "braking":
+        return np.array([problem.motors.slew.f_n, problem.motors.hoist.f_n])
+    y = dict(zip(model.output_names, np.array(model.outputs(x0, [0, 0], p)).ravel(), strict=True))
+    hold = [-y["M_el1"], -y["M_el2"]]
+    motors = (problem.motors.slew, problem.motors.hoist)
+    return np.array(
+        [
+            float(drives.supply_frequency(M, x0[6 + k], drives.motor_dict(m)))
+            for k, (M, m) in enumerate(zip(hold, motors, strict=True))
+        ]
+    )
+
+
+def build_crane_ocp(problem: Problem) -> CraneOCP:
+    """State the problem file's optimal control problem on the model's Functions."""
+    opt = _settings(problem)
+    _check_settings(problem, opt)
+    model = build_model(problem.model)
+    p = parameter_vector(problem)
+    x0 = initial_state(problem, model, p)
+    X_init = np.concatenate([x0, initial_references(problem, model, p, x0)])
+    target = opt.target
+    phi_T = 0.0 if target.slew_angle is None else target.slew_angle
+    u_T = x0[5] + (0.0 if target.lowering is None else target.lowering)
+    M_ref = _final_elastic_torque(problem, model, p, x0)
+    P = np.concatenate([p, X_init, [phi_T, u_T, M_ref]])
+
+    n_p = len(p)
+    X = ca.SX.sym("X", N_OCP)
+    w = ca.SX.sym("w", 2)
+    Ps = ca.SX.sym("P", len(P))
+    ps, Xi = Ps[:n_p], Ps[n_p : n_p + N_X]
+    x, f = X[:12], X[12:N_X]
+    xdot = model.f(x, f, ps)
+    dynamics = ca.Function("F", [X, w, Ps], [ca.vertcat(xdot, w, 0)], ["X", "w", "P"], ["Xdot"])
+
+    lim, wt = opt.limits, opt.weights
+    named = {n: ps[k] for k, n in enumerate(model.parameter_names)}
+    tau = model.drive_torques(x, f, ps)
+    tau_rate = ca.jtimes(tau, X[:N_X], ca.vertcat(xdot, w))
+    slip = ca.vertcat(
+        (named["omega_01"] * f[0] / named["f_n1"] - named["i1"] * x[6]) / named["domega_cr1"],
+        (named["omega_02"] * f[1] / named["f_n2"] - named["i2"] * x[7]) / named["domega_cr2"],
+    )
+    sig = _signals(model, x, ps)
+    M_el1, peak = named["C1"] * (x[2] - x[0]), X[N_X]
+    nu_sq = sig["nu_r"] ** 2 + sig["nu_t"] ** 2
+    path = ca.Function(
+        "g",
+        [X, w, Ps],
+        [
+            ca.vertcat(
+                slip,
+                tau_rate[0] / lim.torque_rate_slew,
+                tau_rate[1] / lim.torque_rate_hoist,
+                nu_sq / lim.sway**2,
+                M_el1 / (lim.elastic_torque_slew or 1.0),
+                (M_el1 - peak) / _TORQUE_0,
+                (-M_el1 - peak) / _TORQUE_0,
+            )
+        ],
+    )
+    k = lim.slip_margin
+    m_el = 1.0 if lim.elastic_torque_slew else np.inf
+    path_lb = np.array([-k, -k, -1.0, -1.0, -np.inf, -m_el, -np.inf, -np.inf])
+    path_ub = np.array([k, k, 1.0, 1.0, 1.0, m_el, 0.0, 0.0])
+
+    T_n = opt.final_time
+    M_ref = Ps[n_p + N_X + 2]
+    stage = (
+        wt.sway_rate * (sig["nu_r_dot"] ** 2 + sig["nu_t_dot"] ** 2) / _NU_DOT_0**2
+        + wt.elastic * ((x[6] - x[8]) / _OMEGA_0) ** 2
+        + wt.torque * ((M_el1 - M_ref) / _TORQUE_0) ** 2
+        + wt.smoothness * ca.sumsqr(w) / _FDOT_0**2
+    ) / T_n
+    stage_cost = ca.Function("L", [X, w, Ps], [stage])
+    Tsym = ca.SX.sym("T")
+    end_cost = wt.peak_torque * peak / _TORQUE_0
+    if opt.free_final_time:
+        end_cost += wt.time * Tsym
+    terminal_cost = ca.Function("Phi", [X, Ps, Tsym], [end_cost])
+
+    terminal, t_lb, t_ub = _terminal(problem, opt, model, X, w, Ps, named, xdot)
+
+    inf = np.inf
+    x_lb = np.full(N_OCP, -inf)
+    x_ub = np.full(N_OCP, inf)
+    x_lb[N_X] = 0.0
+    x_lb[8], x_ub[8] = -lim.slew_speed, lim.slew_speed
+    x_lb[12:N_X], x_ub[12:N_X] = -lim.frequency_max, lim.frequency_max
+    x_lb[5] = 0.1 * x0[5]  # the rope stays a rope
+    statement = OCP(
+        dynamics=dynamics,
+        T=(opt.min_final_time, opt.final_time) if opt.free_final_time else opt.final_time,
+        stage_cost=stage_cost,
+        terminal_cost=terminal_cost,
+        path=path,
+        path_lb=path_lb,
+        path_ub=path_ub,
+        x_lb=x_lb,
+        x_ub=x_ub,
+        u_lb=np.full(2, -lim.frequency_rate),
+        u_ub=np.full(2, lim.frequency_rate),
+        initial=ca.Function("h0", [X, Ps], [X[:N_X] - Xi]),
+        terminal=terminal,
+        terminal_lb=t_lb,
+        terminal_ub=t_ub,
+        x_scale=_state_scale(X_init),
+        u_scale=np.full(2, lim.frequency_rate),
+        control_rate=ControlRate(),
+    )
+    method = Collocation(
+        N=int(opt.collocation.intervals),
+        degree=int(opt.collocation.degree),
+        scheme=opt.collocation.scheme,
+    )
+    guess = ramp_guess(problem, model, p, X_init, method.N)
+    return CraneOCP(statement, P, X_init, guess, opt, method)
+
+
+def _final_elastic_torque(problem: Problem, model, p, x0) -> float:
+    """``M_el1 = C1(φ − α)`` in the equilibrium the manoeuvre ends in (cost reference)."""
+    opt = _settings(problem)
+    if opt.kind == "startup":
+        f_n = [problem.motors.slew.f_n, problem.motors.hoist.f_n]
+        end = equilibrium.steady_motion(model, p, x0[5], f_n)
+    else:
+        end = equilibrium.rest(model, p, x0[5])
+    c = problem.crane
+    return c.C1 * (end.x[2] - end.x[0])
+
+
+def _state_scale(X_init: np.ndarray) -> np.ndarray:
+    """Variable scaling of the OCP state (typical magnitudes)."""
+    scale = _X_SCALE.copy()
+    scale[1] = max(scale[1], abs(X_init[1]))  # drum angle ~ n u / r
+    scale[4] = max(scale[4], abs(X_init[4]))
+    scale[5] = max(scale[5], abs(X_init[5]))
+    return scale
+
+
+def _signals(model: CraneModel, x, ps) -> dict:
+    y = model.sway(x, ps)
+    return {name: y[k] for k, name in enumerate(("nu_r", "nu_t", "nu_r_dot", "nu_t_dot"))}
+
+
+def _terminal(problem, opt: Optimal, model, X, w, Ps, named, xdot):
+    """Terminal conditions, from the model's own accelerations (its equilibrium).
+
+    Fixed final time: the state is *on* the equilibrium manifold — steady motion at the
+    rated frequencies for a start-up (q̈ = 0, α̇ = φ̇ = ψ̇, ẋ = 0, β̇ r = n u̇, f = f_n), rest for
+    braking and cycle (q̇ = 0, q̈ = 0). Free final time: the same without the load's four
+    pendulum conditions, replaced by a bound on the amplitude of the sway it will keep,
+
+        A² = (ẍ² + z x ψ̈²)/(u ω²)² + (ν̇_r² + ν̇_t²)/ω²,   ω² = g/u,
+
+    the sway about the (unknown) steady position estimated from the pendulum's own
+    restoring acceleration (Δν ≈ −ν̈/ω²) and rate.
+    """
+    x, f = X[:12], X[12:N_X]
+    n_p = len(model.parameter_names)
+    phi_T, u_T = Ps[n_p + N_X], Ps[n_p + N_X + 1]
+    qd, qdd = x[6:], xdot[6:]
+    acc = qdd / ca.DM([0.1, 1.0, 0.01, 0.01, 0.01, 0.1])  # typical accelerations
+    if opt.kind == "startup":
+        core = [
+            acc[[0, 1, 2, 5]],
+            (qd[0] - qd[2]) / 0.01,
+            (qd[1] * named["r"] - named["n"] * qd[5]),
+        ]
+        core += [(f - ca.vertcat(named["f_n1"], named["f_n2"])) / 1.0]
+        pendulum = [acc[[3, 4]], (qd[3] - qd[2]) / 0.01, qd[4] / 0.01]
+    else:
+        core = [acc[[0, 1, 2, 5]], qd[[0, 1, 2, 5]] / ca.DM([0.01, 0.1, 0.01, 0.01])]
+        pendulum = [acc[[3, 4]], qd[[3, 4]] / 0.01]
+        if not math.isnan(opt.target.slew_angle if opt.target.slew_angle is not None else math.nan):
+            core.append(x[2] - phi_T)
+        if opt.kind == "cycle" and opt.target.lowering is not None:
+            core.append(x[5] - u_T)
+    core = ca.vertcat(*core)
+    if not opt.free_final_time:
+        rows = ca.vertcat(core, *pendulum)
+        zeros = np.zeros(rows.numel())
+        return ca.Function("hf", [X, w, Ps], [rows]), zeros, zeros
+    g, z = named["g"], named["z"]
+    u = x[5]
+    omega_sq = g / u
+    sig = _signals(model, x, Ps[:n_p])
+    amp_sq = (qdd[4] ** 2 + z * x[4] * qdd[3] ** 2) / (u * omega_sq) ** 2 + (
+        sig["nu_r_dot"] ** 2 + sig["nu_t_dot"] ** 2
+    ) / omega_sq
+    rows = ca.vertcat(core, amp_sq / opt.residual_sway**2)
+    lb = np.concatenate([np.zeros(core.numel()), [-np.inf]])
+    ub = np.concatenate([np.zeros(core.numel()), [1.0]])
+    return ca.Function("hf", [X, w, Ps], [rows]), lb, ub
+
+
+def _check_settings(problem: Problem, opt: Optimal) -> None:
+    period = pendulum_period(problem)
+    if opt.hold is not None and opt.hold < 2 * period:
+        raise ProblemError(
+            "optimal.hold",
+            f"is {opt.hold:g} s; must cover at least two pendulum periods (2 × {period:.3g} s)",
+        )
+    if opt.kind in ("braking", "cycle") and opt.target.slew_angle is None:
+        raise ProblemError("optimal.target.slew_angle", f"missing (needed for kind '{opt.kind}')")
+    if opt.kind == "cycle" and problem.initial.state == "steady":
+        raise ProblemError("initial.state", "is 'steady'; a rest-to-rest cycle starts at rest")
+    if opt.kind == "braking" and problem.initial.state != "steady":
+        raise ProblemError(
+            "initial.state", f"is {problem.initial.state!r}; braking starts from 'steady'"
+        )
+    if opt.kind == "braking" and problem.model.resistance == "constant":
+        raise ProblemError(
+            "model.resistance",
+            "is 'constant'; a crane braked to rest needs 'smooth_sign' (a constant −M0 would "
+            "keep turning the column backwards at rest)",
+        )
+    if opt.free_final_time and opt.min_final_time >= opt.final_time:
+        raise ProblemError(
+            "optimal.min_final_time",
+            f"is {opt.min_final_time:g} s; must be below final_time = {opt.final_time:g} s",
+        )
+
+
+def reference_profile(problem: Problem, X_init: np.ndarray, t: np.ndarray, T: float) -> np.ndarray:
+    """Linear converter ramps (what a technician would set), as references on times ``t``.
+
+    Start-up: from the holding references to f_n over T. Braking: from f_n to 0 over T.
+    Cycle: a triangle reaching the peak that covers the target angle and lowering at
+    average speed, back to the holding references at T.
+    """
+    opt = _settings(problem)
+    s = np.clip(t / T, 0.0, 1.0)
+    f0 = X_init[12:, None]
+    f_n = np.array([[problem.motors.slew.f_n], [problem.motors.hoist.f_n]])
+    if opt.kind == "startup":
+        return f0 + (f_n - f0) * s
+    if opt.kind == "braking":
+        return f_n * (1 - s)
+    m1, m2, c = problem.motors.slew, problem.motors.hoist, problem.crane
+    omega_peak = 2 * opt.target.slew_angle / T
+    lowering = opt.target.lowering or 0.0
+    drum_peak = 2 * lowering / T * c.n / c.r
+    f_peak = np.array(
+        [[omega_peak * m1.i / m1.omega_0 * m1.f_n], [drum_peak * m2.i / m2.omega_0 * m2.f_n]]
+    )
+    return f0 + f_peak * (1 - np.abs(2 * s - 1))
+
+
+def ramp_guess(problem: Problem, model, p, X_init, N: int) -> Guess:
+    """Initial guess: simulate the linear reference ramps and sample on the OCP grid."""
+    opt = _settings(problem)
+    T = opt.final_time
+    grid = np.linspace(0.0, T, N + 1)
+    # A ramp over the whole horizon lags: the crane settles seconds after the references
+    # do. Ramping over 60 % of it lets the simulated guess arrive near the end state.
+    fraction = 1.0 if opt.kind == "cycle" else _GUESS_RAMP_FRACTION
+    f = reference_profile(problem, X_init, grid, fraction * T)
+    f = np.clip(f, -opt.limits.frequency_max, opt.limits.frequency_max)
+    sim = Simulator(model, grid, "idas", 1e-6, 1e-8)
+    try:
+        tr = sim.run(X_init[:12], p, SupplyProgram.from_samples(grid, f))
+        x = np.vstack([tr[name] for name in model.state_names])
+        peak = float(np.max(np.abs(tr["M_el1"])))
+    except Exception:  # noqa: BLE001 - a guess that cannot be simulated is still a guess
+        x = np.repeat(X_init[:12, None], N + 1, axis=1)
+        peak = problem.motors.slew.torque_limit_axis
+    rates = np.diff(f, axis=1) / np.diff(grid)
+    return Guess(x=np.vstack([x, f, np.full((1, N + 1), peak)]), u=rates, T=T)

@@ -1,0 +1,239 @@
+"""``cranectl optimize``: solve the crane OCP, then re-simulate its commands.
+
+Nobody sees the collocation polynomials: the optimal converter references are fed to the
+frequency-converter-fed Kloss motors and integrated with IDAS, continued for a hold phase
+with the final references held, and every reported number is computed from that
+re-simulation by :mod:`cranectl.metrics`.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .collocation import OCPResult, Transcription
+from .errors import OCPError, ProblemError
+from .metrics import compute_metrics
+from .model import STATES, build_model
+from .ocp import CraneOCP, build_crane_ocp, hold_duration
+from .problem import Problem
+from .simulate import Simulator, SupplyProgram
+from .trajectory import Trajectory
+
+
+@dataclass(frozen=True)
+class OptimalResult:
+    """The outcome of :func:`optimize`.
+
+    Attributes
+    ----------
+    trajectory
+        IDAS re-simulation of the optimal references, manoeuvre plus hold.
+    metrics
+        :func:`cranectl.metrics.compute_metrics` of ``trajectory``.
+    final_time
+        Duration of the manoeuvre [s] (the hold starts here).
+    solution
+        The transcription's result (controls, collocation states, solver statistics).
+    deviation
+        Per state: max |collocation − re-simulation| over the manoeuvre / range of the state.
+    build_time_s, solve_time_s, resimulation_time_s
+        Wall times.
+    """
+
+    trajectory: Trajectory
+    metrics: dict
+    final_time: float
+    solution: OCPResult
+    deviation: dict[str, float]
+    build_time_s: float
+    solve_time_s: float
+    resimulation_time_s: float
+    stats: dict = field(default_factory=dict)
+
+    def solver_summary(self) -> dict:
+        """Content of ``solver.json``."""
+        s = self.solution
+        return {
+            "success": s.success,
+            "status": s.status,
+            "iterations": s.iterations,
+            "cost": s.cost,
+            "final_time_s": self.final_time,
+            "intervals": s.N,
+            "build_time_s": self.build_time_s,
+            "solve_time_s": self.solve_time_s,
+            "resimulation_time_s": self.resimulation_time_s,
+            "max_relative_deviation": max(self.deviation.values()),
+            "relative_deviation_per_state": self.deviation,
+        }
+
+
+class Optimizer:
+    """The transcription of one problem's OCP, built once, solved for many parameter sets.
+
+    Parameters
+    ----------
+    problem
+        A problem with an ``optimal:`` section.
+    verbose
+        Show IPOPT's progress (iteration, objective, infeasibility).
+    """
+
+    def __init__(self, problem: Problem, verbose: bool = True):
+        start = time.perf_counter()
+        self.problem = problem
+        self.crane_ocp: CraneOCP = build_crane_ocp(problem)
+        opt = self.crane_ocp.settings
+        options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt}
+        self.transcription = Transcription(
+            self.crane_ocp.ocp, self.crane_ocp.method, options, verbose=verbose
+        )
+        self.build_time_s = time.perf_counter() - start
+
+    def solve(
+        self, problem: Problem | None = None, warm_start: OCPResult | WarmStart | None = None
+    ) -> OptimalResult:
+        """Solve (for ``problem``'s parameters, default the one built for) and re-simulate.
+
+        A different ``problem`` must have the same structure (model options, OCP settings);
+        only its numbers enter, as NLP parameters.
+
+        Raises
+        ------
+        OCPError
+            If IPOPT fails; the message lists the violated constraints and by how much.
+        """
+        problem = problem or self.problem
+        cocp = self.crane_ocp if problem is self.problem else build_crane_ocp(problem)
+        if warm_start is not None and warm_start.w.size != self.transcription.n_w:
+            raise ProblemError(
+                "--warm-start",
+                f"the earlier solution has {warm_start.w.size} NLP variables, this problem "
+                f"{self.transcription.n_w}: it was solved with another grid or degree",
+            )
+        sol = self.transcription.solve(
+            p=cocp.parameters, guess=None if warm_start else cocp.guess, warm_start=warm_start
+        )
+        if not sol.success:
+            raise OCPError(_failure_message(sol))
+        start = time.perf_counter()
+        tr, T = resimulate(problem, cocp, sol)
+        resim_time = time.perf_counter() - start
+        return OptimalResult(
+            trajectory=tr,
+            metrics=compute_metrics(tr, hold_start=T, manoeuvre_end=T),
+            final_time=T,
+            solution=sol,
+            deviation=_deviation(sol, tr, T),
+            build_time_s=self.build_time_s,
+            solve_time_s=sol.solve_time_s,
+            resimulation_time_s=resim_time,
+        )
+
+
+@dataclass(frozen=True)
+class WarmStart:
+    """An earlier solution's primal and dual point (``solution.npz``), to warm-start IPOPT."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+
+    @staticmethod
+    def from_result(sol: OCPResult) -> WarmStart:
+        return WarmStart(np.asarray(sol.w), np.asarray(sol.lam_x), np.asarray(sol.lam_g))
+
+    def npz_bytes(self) -> bytes:
+        buf = io.BytesIO()
+        np.savez(buf, w=self.w, lam_x=self.lam_x, lam_g=self.lam_g)
+        return buf.getvalue()
+
+    @staticmethod
+    def load(path) -> WarmStart:
+        try:
+            with np.load(path) as data:
+                return WarmStart(data["w"], data["lam_x"], data["lam_g"])
+        except (OSError, KeyError, ValueError) as exc:
+            raise ProblemError("--warm-start", f"cannot read {path}: {exc}") from None
+
+
+def controls_csv(result: OptimalResult) -> str:
+    """``t, M1, M2, f1, f2``: drive torques at the axes and converter references, manoeuvre
+    and hold, on the re-simulation grid."""
+    tr = result.trajectory
+    data = np.column_stack([tr.t, tr["M1"], tr["M2"], tr["f1"], tr["f2"]])
+    buf = io.StringIO()
+    np.savetxt(buf, data, delimiter=",", header="t,M1,M2,f1,f2", comments="", fmt="%.10g")
+    return buf.getvalue()
+
+
+def optimize(
+    problem: Problem, verbose: bool = True, warm_start: OCPResult | WarmStart | None = None
+) -> OptimalResult:
+    """Build, solve and re-simulate the problem's OCP (see :class:`Optimizer`)."""
+    return Optimizer(problem, verbose=verbose).solve(warm_start=warm_start)
+
+
+def resimulate(problem: Problem, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajectory, float]:
+    """Integrate the optimal references with IDAS, then hold them for the hold phase.
+
+    The output grid refines the OCP grid (a whole number of steps per interval, about
+    ``simulation.dt``), so the piecewise-linear references are reproduced exactly.
+    """
+    T = float(sol.T)
+    h = T / sol.N
+    substeps = max(1, int(math.ceil(h / problem.simulation.dt - 1e-9)))
+    dt = h / substeps
+    n_hold = int(math.ceil(hold_duration(problem) / dt))
+    n = sol.N * substeps + n_hold
+    grid = np.arange(n + 1) * dt
+    rates = np.hstack([np.repeat(sol.u, substeps, axis=1), np.zeros((2, n_hold))])
+    supply = SupplyProgram(f0=sol.x_grid[12:14, 0].copy(), rate=rates)
+    model = build_model(problem.model)
+    s = problem.simulation
+    sim = Simulator(model, grid, "idas", s.rtol, s.atol)
+    tr = sim.run(cocp.X_init[:12], cocp.parameters[: len(model.parameter_names)], supply)
+    return tr, T
+
+
+def _deviation(sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
+    """Per state: max |collocation − re-simulation| at the NLP's nodes / range over [0, T].
+
+    Compared at the nodes (grid and collocation points), where the NLP has values; between
+    them the polynomial cannot follow sub-interval transients such as the rope's 1 ms
+    overdamped mode at a slack-rope start, which both solutions pass through correctly.
+    """
+    t_nodes = np.concatenate([sol.t_grid, sol.t_colloc])
+    x_nodes = np.hstack([sol.x_grid, sol.x_colloc])
+    keep = tr.t <= T + 1e-9
+    out = {}
+    for k, name in enumerate(STATES):
+        resim = tr[name][keep]
+        span = float(np.ptp(resim))
+        at_nodes = np.interp(t_nodes, tr.t[keep], resim)
+        err = float(np.max(np.abs(x_nodes[k] - at_nodes)))
+        out[name] = err / span if span > 0 else err
+    return out
+
+
+def _failure_message(sol: OCPResult) -> str:
+    worst = "; ".join(str(v) for v in sol.violations[:6]) or "no constraint violated"
+    names = _constraint_names()
+    return (
+        f"the optimal control problem was not solved: IPOPT says {sol.status} after "
+        f"{sol.iterations} iterations. Largest violations (units of each constraint): {worst}. "
+        f"Constraint rows: {names}"
+    )
+
+
+def _constraint_names() -> str:
+    return (
+        "path[0,1] slip speed / critical slip speed (slew, hoist), path[2,3] torque rate / "
+        "limit, path[4] (nu / sway limit)^2; terminal: equilibrium conditions at the end; "
+        "x_bound[8] column speed, x_bound[12,13] converter references"
+    )
