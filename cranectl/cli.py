@@ -102,6 +102,51 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return errors.EXIT_OK
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare
+    from .plots import build_figures
+    from .problem import load_problem
+    from .report import comparison_json, format_value, report_html, report_markdown
+
+    problem = load_problem(args.problem, args.set)
+    _say(args, f"{problem.name}: solving the optimal control problem ...")
+    comp = compare(problem, verbose=args.progress)
+    out = Outputs(args.out)
+    out.figures(build_figures(comp.trajectories, hold_start=comp.final_time))
+    pngs = {n: data for n, data in out.files.items() if n.endswith(".png")}
+    out.json("comparison.json", comparison_json(problem, comp))
+    out.text("report.md", report_markdown(problem, comp, list(pngs)))
+    out.text("report.html", report_html(problem, comp, pngs))
+    written = out.commit()
+    table = comp.table()
+    width = max(len(m) for m in table)
+    _say(args, f"{'':{width}s}  " + "  ".join(f"{s:>15s}" for s in next(iter(table.values()))))
+    for metric, row in table.items():
+        _say(
+            args,
+            f"{metric:{width}s}  " + "  ".join(f"{format_value(v):>15s}" for v in row.values()),
+        )
+    _say(args, f"wrote {len(written)} files to {args.out} (report.md, report.html)")
+    return errors.EXIT_OK
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .plots import build_trade_off_figure
+    from .sweep import parse_times, run_sweep, sweep_markdown, text_progress, trade_off_rows
+
+    times = parse_times(args.final_time)
+    progress = None if args.quiet else text_progress()
+    points = run_sweep(args.problem, args.set, times, args.out, jobs=args.jobs, progress=progress)
+    out = Outputs(args.out)
+    out.json("sweep.json", {"points": points})
+    out.text("sweep.md", sweep_markdown(points))
+    out.figures({"tradeoff": build_trade_off_figure(trade_off_rows(points))})
+    out.commit()
+    _say(args, sweep_markdown(points))
+    _say(args, f"wrote sweep.json, sweep.md, tradeoff.png and points/ to {args.out}")
+    return errors.EXIT_OK
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from .derived import derived_quantities
     from .problem import load_problem
@@ -164,6 +209,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     opt.add_argument("--quiet", action="store_true", help="no solver progress, no summary")
     opt.set_defaults(run=_cmd_optimize)
+
+    cmp_ = sub.add_parser("compare", help="direct-on-line vs linear ramp vs optimal: report")
+    common(cmp_)
+    cmp_.add_argument("--out", required=True, type=Path, help="output folder")
+    cmp_.add_argument("--progress", action="store_true", help="show IPOPT's iterations")
+    cmp_.add_argument("--quiet", action="store_true", help="print nothing on success")
+    cmp_.set_defaults(run=_cmd_compare)
+
+    swp = sub.add_parser("sweep", help="optimal vs ramp over a range of start-up times")
+    common(swp)
+    swp.add_argument(
+        "--final-time", required=True, metavar="START:STOP:COUNT", help="final times, e.g. 6:20:8"
+    )
+    swp.add_argument("--out", required=True, type=Path, help="output folder (resumable)")
+    swp.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    swp.add_argument("--quiet", action="store_true", help="no progress")
+    swp.set_defaults(run=_cmd_sweep)
 
     rep = sub.add_parser("reproduce", help="print the 'paper vs cranectl' table (Markdown)")
     common(rep)

@@ -277,6 +277,11 @@ def save_figures(
 
 
 def trade_off_figure(points: Sequence[Mapping], out_path: Path) -> Path:
+    """Write :func:`build_trade_off_figure` to ``out_path`` (atomically); returns the path."""
+    return atomic_write_bytes(Path(out_path), render_png(build_trade_off_figure(points)))
+
+
+def build_trade_off_figure(points: Sequence[Mapping]) -> Figure:
     """Plot peak elastic torque and residual sway against the start-up time, per strategy.
 
     Parameters
@@ -285,13 +290,10 @@ def trade_off_figure(points: Sequence[Mapping], out_path: Path) -> Path:
         One mapping per swept case with keys ``final_time_s`` [s], ``strategy`` (e.g.
         ``"optimal"``, ``"linear ramp"``), ``peak_elastic_torque_slew_Nm`` [N m] and
         ``residual_sway_rad`` [rad]. Order does not matter; points are sorted by time.
-    out_path
-        PNG file to write (atomically); its folder is created if missing.
 
     Returns
     -------
-    Path
-        ``out_path``.
+    Figure
 
     Notes
     -----
@@ -329,4 +331,4 @@ def trade_off_figure(points: Sequence[Mapping], out_path: Path) -> Path:
     ax_torque.legend(fontsize="small")
     fig.suptitle("Start-up time trade-off: transmission load vs. residual sway")
     fig.tight_layout()
-    return atomic_write_bytes(Path(out_path), render_png(fig))
+    return fig

@@ -1,0 +1,204 @@
+"""``cranectl sweep``: optimal start-up and linear ramp over a range of manoeuvre times.
+
+Each final time is an independent point: the OCP is solved for it and the ramp of the same
+length is simulated. Points run in a process pool (one per core by default); each finished
+point is written to ``points/`` at once (atomically), so an interrupted sweep keeps what it
+computed and a rerun resumes where it stopped, recomputing nothing that is on disk for the
+same problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CraneError, ProblemError
+from .io import atomic_write_text, json_text
+from .metrics import compute_metrics
+from .model import build_model, parameter_vector
+from .ocp import hold_duration, initial_references, reference_profile
+from .problem import Problem, load_problem, problem_to_dict
+from .simulate import Simulator, SupplyProgram, initial_state
+
+#: Metrics kept per point and strategy.
+POINT_METRICS = (
+    "peak_elastic_torque_slew_Nm",
+    "residual_sway_rad",
+    "peak_sway_rad",
+    "calm_time_s",
+    "peak_drive_torque_slew_Nm",
+)
+
+
+def parse_times(text: str) -> np.ndarray:
+    """``START:STOP:COUNT`` -> ``COUNT`` evenly spaced final times from START to STOP [s]."""
+    parts = text.split(":")
+    try:
+        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except (IndexError, ValueError):
+        expected = "expected START:STOP:COUNT, e.g. 6:20:8"
+        raise ProblemError("--final-time", f"is {text!r}; {expected}") from None
+    if len(parts) != 3 or count < 1 or not 0 < start <= stop:
+        raise ProblemError("--final-time", f"is {text!r}; need 0 < START <= STOP and COUNT >= 1")
+    return np.linspace(start, stop, count)
+
+
+def fingerprint(problem: Problem) -> str:
+    """Hash of everything in the problem: a point on disk is reused only for the same one."""
+    data = json.dumps(problem_to_dict(problem), sort_keys=True, default=str)
+    return hashlib.sha256(data.encode()).hexdigest()[:16]
+
+
+def point_name(T: float) -> str:
+    return f"T_{T:08.3f}.json"
+
+
+def simulate_ramp(problem: Problem, T: float) -> dict:
+    """Metrics of the linear converter ramp of length ``T`` (then held for the hold phase)."""
+    model = build_model(problem.model)
+    p = parameter_vector(problem)
+    x0 = initial_state(problem, model, p)
+    X_init = np.concatenate([x0, initial_references(problem, model, p, x0)])
+    dt = problem.simulation.dt
+    grid = np.arange(int(np.ceil((T + hold_duration(problem)) / dt)) + 1) * dt
+    f = reference_profile(problem, X_init, grid, T)
+    s = problem.simulation
+    tr = Simulator(model, grid, "idas", s.rtol, s.atol).run(
+        x0, p, SupplyProgram.from_samples(grid, f)
+    )
+    return compute_metrics(tr, hold_start=T, manoeuvre_end=T)
+
+
+def solve_point(problem_path: str, overrides: Sequence[str], T: float) -> dict:
+    """One sweep point (runs in a worker process): optimal and ramp of length ``T``."""
+    from .optimal import optimize
+
+    problem = load_problem(problem_path, [*overrides, f"optimal.final_time={T!r}"])
+    point: dict = {"final_time_s": float(T), "fingerprint": fingerprint(problem)}
+    try:
+        result = optimize(problem, verbose=False)
+        point["optimal"] = {
+            "status": "solved",
+            **{k: result.metrics[k] for k in POINT_METRICS},
+            "solve_time_s": result.solve_time_s,
+        }
+    except CraneError as exc:
+        point["optimal"] = {"status": "failed", "message": str(exc)}
+    try:
+        ramp = simulate_ramp(problem, float(T))
+        point["linear ramp"] = {"status": "simulated", **{k: ramp[k] for k in POINT_METRICS}}
+    except CraneError as exc:
+        point["linear ramp"] = {"status": "failed", "message": str(exc)}
+    return point
+
+
+def run_sweep(
+    problem_path: str | Path,
+    overrides: Sequence[str],
+    times: np.ndarray,
+    out_dir: Path,
+    jobs: int | None = None,
+    progress: Callable[[int, int, dict], None] | None = None,
+) -> list[dict]:
+    """Compute (or reuse) every point; returns them sorted by final time."""
+    problem = load_problem(problem_path, overrides)  # validate once, before any worker
+    if problem.optimal is None:
+        raise ProblemError("optimal", "missing: sweep needs the optimal control problem")
+    # Points are reusable for the same problem whatever final time it was run with.
+    key = fingerprint(problem.replace(optimal=dataclasses.replace(problem.optimal, final_time=0.0)))
+    points_dir = Path(out_dir) / "points"
+    done: dict[float, dict] = {}
+    todo = []
+    for T in times:
+        path = points_dir / point_name(T)
+        if path.exists():
+            try:
+                point = json.loads(path.read_text())
+                if point.get("problem") == key:
+                    done[float(T)] = point
+                    continue
+            except (OSError, json.JSONDecodeError):
+                pass  # unreadable: recompute it
+        todo.append(float(T))
+    total = len(times)
+    if progress:
+        for k, point in enumerate(done.values(), start=1):
+            progress(k, total, {**point, "reused": True})
+    jobs = jobs or min(len(todo), os.cpu_count() or 1) or 1
+    if todo:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+            futures = {
+                pool.submit(solve_point, str(problem_path), list(overrides), T): T for T in todo
+            }
+            try:
+                pending = set(futures)
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        point = {**fut.result(), "problem": key}
+                        atomic_write_text(points_dir / point_name(futures[fut]), json_text(point))
+                        done[futures[fut]] = point
+                        if progress:
+                            progress(len(done), total, point)
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                raise
+    return [done[float(T)] for T in sorted(done)]
+
+
+def text_progress(stream=sys.stderr) -> Callable[[int, int, dict], None]:
+    """A one-line-per-point progress bar."""
+
+    def show(k: int, total: int, point: dict) -> None:
+        bar = "#" * int(20 * k / total)
+        opt = point["optimal"]
+        state = "reused" if point.get("reused") else opt.get("status")
+        stream.write(
+            f"[{bar:<20s}] {k}/{total}  T = {point['final_time_s']:6.2f} s  optimal: {state}\n"
+        )
+        stream.flush()
+
+    return show
+
+
+def trade_off_rows(points: list[dict]) -> list[dict]:
+    """Flat rows (final time, strategy, metrics) for the trade-off figure and table."""
+    rows = []
+    for point in points:
+        for strategy in ("optimal", "linear ramp"):
+            entry = point[strategy]
+            if entry.get("status") in ("solved", "simulated"):
+                rows.append({"final_time_s": point["final_time_s"], "strategy": strategy, **entry})
+    return rows
+
+
+def sweep_markdown(points: list[dict]) -> str:
+    """Table of the sweep: per final time, both strategies' peak torque and residual sway."""
+    lines = [
+        "| T [s] | optimal: peak M_el1 [kN·m] | optimal: residual sway [rad] "
+        "| ramp: peak M_el1 [kN·m] | ramp: residual sway [rad] |",
+        "|---:|---:|---:|---:|---:|",
+    ]
+    for point in points:
+        cells = []
+        for strategy in ("optimal", "linear ramp"):
+            e = point[strategy]
+            if e.get("status") in ("solved", "simulated"):
+                cells += [
+                    f"{e['peak_elastic_torque_slew_Nm'] / 1e3:.1f}",
+                    f"{e['residual_sway_rad']:.2e}",
+                ]
+            else:
+                cells += ["infeasible" if strategy == "optimal" else "failed", "—"]
+        lines.append(f"| {point['final_time_s']:.2f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,92 @@
+"""cranectl compare end to end on a coarse grid; cranectl sweep resumes without recomputing."""
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import PAPER
+
+from cranectl.compare import STRATEGIES, TABLE_METRICS
+from cranectl.report import format_value
+from cranectl.sweep import parse_times, point_name, run_sweep
+
+COARSE = ["--set", "optimal.collocation.intervals=50"]
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    cmd = [sys.executable, "-m", "cranectl.cli", "compare", str(PAPER), "--out", str(out), *COARSE]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def _md_table(text: str) -> dict[str, list[str]]:
+    rows = {}
+    for line in text.splitlines():
+        m = re.match(r"\| `(\w+)`\[\^\d+\] \| (.*) \|$", line)
+        if m:
+            rows[m.group(1)] = [c.strip() for c in m.group(2).split("|")]
+    return rows
+
+
+def test_report_table_matches_comparison_json(report_dir):
+    data = json.loads((report_dir / "comparison.json").read_text())
+    md = _md_table((report_dir / "report.md").read_text())
+    assert data["strategies"] == list(STRATEGIES)
+    assert list(md) == list(TABLE_METRICS)
+    for metric, cells in md.items():
+        assert cells == [format_value(data["metrics"][metric][s]) for s in STRATEGIES], metric
+
+
+def test_report_html_is_self_contained_with_every_figure(report_dir):
+    html = (report_dir / "report.html").read_text()
+    pngs = sorted(p.name for p in report_dir.glob("*.png"))
+    assert len(pngs) >= 8
+    assert html.count("data:image/png;base64,") == len(pngs)
+    assert "src='fig" not in html  # nothing links outside the file
+
+
+def test_optimal_beats_the_baseline_and_the_ramp_on_residual_sway(report_dir):
+    table = json.loads((report_dir / "comparison.json").read_text())["metrics"]
+    for key in (
+        "peak_sway_rad",
+        "residual_sway_rad",
+        "peak_elastic_torque_slew_Nm",
+        "dynamic_factor_slew",
+        "peak_drive_torque_slew_Nm",
+    ):
+        assert table[key]["optimal"] < table[key]["direct-on-line"], key
+    assert table["calm_time_s"]["optimal"] < table["calm_time_s"]["direct-on-line"]
+    assert 5 * table["residual_sway_rad"]["optimal"] <= table["residual_sway_rad"]["linear ramp"]
+
+
+def test_sweep_resumes_without_recomputing_finished_points(tmp_path):
+    times = parse_times("22:26:2")
+    overrides = ["optimal.collocation.intervals=40"]
+    first = run_sweep(PAPER, overrides, times, tmp_path, jobs=2)
+    assert [p["final_time_s"] for p in first] == list(times)
+    kept, dropped = (tmp_path / "points" / point_name(T) for T in times)
+    kept_bytes = kept.read_bytes()
+    dropped.unlink()  # as if the sweep had been interrupted before this point finished
+    seen = []
+    again = run_sweep(
+        PAPER,
+        overrides,
+        times,
+        tmp_path,
+        jobs=1,
+        progress=lambda k, n, p: seen.append((p["final_time_s"], p.get("reused", False))),
+    )
+    assert kept.read_bytes() == kept_bytes
+    assert sorted(seen) == [(times[0], True), (times[1], False)]
+    assert dropped.exists()
+    assert np.isclose(
+        again[1]["optimal"].get("peak_elastic_torque_slew_Nm", 0),
+        first[1]["optimal"].get("peak_elastic_torque_slew_Nm", 0),
+        rtol=1e-6,
+    )
