@@ -27,6 +27,11 @@ class Outputs:
     def __init__(self, folder: Path):
         self.folder = Path(folder)
         self.files: dict[str, bytes] = {}
+        self._check_folder()
+
+    def _check_folder(self) -> None:
+        if self.folder.exists() and not self.folder.is_dir():
+            raise errors.ProblemError("--out", f"{self.folder} exists and is not a folder")
 
     def text(self, name: str, text: str) -> None:
         self.files[name] = text.encode("utf-8")
@@ -41,8 +46,7 @@ class Outputs:
             self.files[f"{name}.png"] = buf.getvalue()
 
     def commit(self) -> list[Path]:
-        if self.folder.exists() and not self.folder.is_dir():
-            raise errors.ProblemError("--out", f"{self.folder} exists and is not a folder")
+        self._check_folder()
         return [atomic_write_bytes(self.folder / n, data) for n, data in self.files.items()]
 
 
@@ -53,9 +57,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate
 
     problem = load_problem(args.problem, args.set)
+    out = Outputs(args.out)
     tr = simulate(problem, method=args.method)
     metrics = compute_metrics(tr)
-    out = Outputs(args.out)
     out.text("trajectory.csv", tr.csv_text())
     out.json("metrics.json", metrics)
     out.figures(build_figures(tr))
@@ -77,11 +81,11 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     from .problem import load_problem
 
     problem = load_problem(args.problem, args.set)
+    out = Outputs(args.out)
     warm = WarmStart.load(args.warm_start) if args.warm_start else None
     _say(args, f"{problem.name}: building the optimal control problem ...")
     optimizer = Optimizer(problem, verbose=not args.quiet)
     result = optimizer.solve(warm_start=warm)
-    out = Outputs(args.out)
     out.text("controls.csv", controls_csv(result))
     out.text("trajectory.csv", result.trajectory.csv_text())
     out.json("metrics.json", result.metrics)
@@ -109,9 +113,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from .report import comparison_json, format_value, report_html, report_markdown
 
     problem = load_problem(args.problem, args.set)
+    out = Outputs(args.out)
     _say(args, f"{problem.name}: solving the optimal control problem ...")
     comp = compare(problem, verbose=args.progress)
-    out = Outputs(args.out)
     out.figures(build_figures(comp.trajectories, hold_start=comp.final_time))
     pngs = {n: data for n, data in out.files.items() if n.endswith(".png")}
     out.json("comparison.json", comparison_json(problem, comp))
@@ -135,9 +139,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import parse_times, run_sweep, sweep_markdown, text_progress, trade_off_rows
 
     times = parse_times(args.final_time)
+    out = Outputs(args.out)
     progress = None if args.quiet else text_progress()
     points = run_sweep(args.problem, args.set, times, args.out, jobs=args.jobs, progress=progress)
-    out = Outputs(args.out)
     out.json("sweep.json", {"points": points})
     out.text("sweep.md", sweep_markdown(points))
     out.figures({"tradeoff": build_trade_off_figure(trade_off_rows(points))})
@@ -152,8 +156,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from .problem import load_problem
 
     problem = load_problem(args.problem, args.set)
+    derived = derived_quantities(problem)
     print(f"{args.problem}: valid ({problem.name})")
-    for name, (value, unit, formula) in derived_quantities(problem).items():
+    for name, (value, unit, formula) in derived.items():
         print(f"  {name:32s} {value:12.6g} {unit:6s}  {formula}")
     return errors.EXIT_OK
 

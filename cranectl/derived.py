@@ -6,6 +6,7 @@ import math
 
 from . import equilibrium
 from .model import build_model, parameter_vector
+from .errors import ProblemError
 from .problem import Problem
 
 
@@ -39,8 +40,20 @@ def derived_quantities(problem: Problem) -> dict[str, tuple[float, str, str]]:
     }
     model = build_model(problem.model)
     p = parameter_vector(problem)
-    st = equilibrium.steady_motion(model, p, u0, [s.f_n, h.f_n])
-    out["steady_slew_speed"] = (st.slew_speed, "rad/s", "model equilibrium at f_n")
-    out["steady_lowering_speed"] = (st.lowering_speed, "m/s", "model equilibrium at f_n")
-    out["steady_centrifugal_sway"] = ((st.x[4] - c.z) / u0, "rad", "(x_ss − z)/u0")
+    try:
+        st = equilibrium.steady_motion(model, p, u0, [s.f_n, h.f_n])
+    except ProblemError:  # e.g. a slew motor weaker than M0: no steady motion at f_n
+        nan = math.nan
+        st = None
+    out["steady_slew_speed"] = (st.slew_speed if st else nan, "rad/s", "model equilibrium at f_n")
+    out["steady_lowering_speed"] = (
+        st.lowering_speed if st else nan,
+        "m/s",
+        "model equilibrium at f_n",
+    )
+    out["steady_centrifugal_sway"] = (
+        (st.x[4] - c.z) / u0 if st else nan,
+        "rad",
+        "(x_ss − z)/u0 (nan: no steady motion)",
+    )
     return out

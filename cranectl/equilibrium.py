@@ -38,13 +38,14 @@ class SteadyMotion:
 
 
 def _newton(residual: ca.Function, guess: np.ndarray, what: str) -> np.ndarray:
-    solver = ca.rootfinder("eq", "newton", residual, {"abstol": 1e-9, "max_iter": 100})
+    opts = {"abstol": 1e-9, "max_iter": 100, "show_eval_warnings": False}
+    solver = ca.rootfinder("eq", "newton", residual, opts)
     try:
         sol = np.array(solver(guess, 0)).ravel()
     except RuntimeError as exc:
-        raise ProblemError("", f"no {what} found for this crane: {exc}") from None
+        raise ProblemError("initial.state", f"no {what} found for this crane: {exc}") from None
     if not np.all(np.isfinite(sol)):
-        raise ProblemError("", f"no {what} found for this crane (Newton diverged)")
+        raise ProblemError("initial.state", f"no {what} found for this crane (Newton diverged)")
     return sol
 
 

@@ -104,8 +104,14 @@ def compute_metrics(
 
 
 def sway_deviation(tr: Trajectory) -> np.ndarray:
-    """Distance of ``(ν_r, ν_t)`` from the steady position ``(ν_r_ss, 0)`` at each time."""
+    """Distance of ``(ν_r, ν_t)`` from the steady position ``(ν_r_ss, 0)`` at each time.
+
+    ``ν_r_ss`` follows the rope length while the load is still being lowered (to first
+    order, from the slope in ``tr.steady``).
+    """
     nu_r_ss = tr.steady.get("nu_r", 0.0)
+    if "nu_r_du" in tr.steady:
+        nu_r_ss = nu_r_ss + tr.steady["nu_r_du"] * (tr["u"] - tr.steady["u"])
     return np.hypot(tr["nu_r"] - nu_r_ss, tr["nu_t"])
 
 

@@ -6,6 +6,9 @@ loader walks the dataclasses, so the schema lives in one place: unknown keys are
 with a "did you mean", missing keys, wrong types and non-finite numbers are named by their
 dotted path, and physically impossible values are refused before anything is built.
 ``--set`` overrides are applied to the raw mapping and go through the same validation.
+Cross-field rules that need no model are in :func:`_check_physics`; the one rule that does
+(an initial state 'static' or 'steady' must exist as an equilibrium of the model, inside its
+domain) is :func:`_check_initial_state`, still part of loading.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import dataclasses
 import difflib
 import math
 import re
+import reprlib
 import types
 import typing
 import warnings
@@ -318,7 +322,12 @@ def parse_problem(
     text: str, overrides: typing.Sequence[str] = (), source: str = "<text>"
 ) -> Problem:
     """Parse YAML text into a validated :class:`Problem` (see :func:`load_problem`)."""
-    return _validate(_parse_raw(text, source), overrides)
+    raw = _parse_raw(text, source)
+    if "extends" in raw:
+        raise ProblemError(
+            "extends", "only a problem file read with load_problem can extend another"
+        )
+    return _validate(raw, overrides)
 
 
 def _read_raw(path: Path, chain: tuple[Path, ...]) -> dict:
@@ -333,12 +342,21 @@ def _read_raw(path: Path, chain: tuple[Path, ...]) -> dict:
     base = raw.pop("extends", None)
     if base is None:
         return raw
-    if not isinstance(base, str):
-        raise ProblemError("extends", f"is {_describe(base)}; expected a file name")
+    if not isinstance(base, str) or not base.strip():
+        raise ProblemError(
+            "extends", f"is {_describe(base)} in {path}; expected the name of a problem file"
+        )
+    here = path.resolve()
     base_path = (path.parent / base).resolve()
-    if base_path in chain or base_path == path.resolve():
-        raise ProblemError("extends", f"{base} extends itself (through {path})")
-    return _merge(_read_raw(base_path, (*chain, path.resolve())), raw)
+    if base_path == here or base_path in chain:
+        cycle = " -> ".join(str(p) for p in (*chain, here, base_path))
+        raise ProblemError("extends", f"is {base!r} in {path}: a cycle ({cycle})")
+    if not base_path.is_file():
+        what = "is not a file" if base_path.exists() else "does not exist"
+        raise ProblemError(
+            "extends", f"is {base!r} in {path}, but {base_path} {what} (relative to {path.parent})"
+        )
+    return _merge(_read_raw(base_path, (*chain, here)), raw)
 
 
 def _merge(base: dict, top: dict) -> dict:
@@ -352,13 +370,21 @@ def _merge(base: dict, top: dict) -> dict:
 
 
 def _parse_raw(text: str, source: str) -> dict:
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ProblemError("", f"{source} is not valid YAML: {exc}") from None
+    raw = _yaml_load(text, source)
     if not isinstance(raw, dict):
         raise ProblemError("", f"{source} must be a mapping of sections, got {_describe(raw)}")
     return raw
+
+
+def _yaml_load(text: str, what: str, key: str = "") -> Any:
+    """``yaml.safe_load``, every failure of which is bad input (PyYAML also raises ValueError
+    for impossible dates such as 2001-13-45, and RecursionError for absurd nesting)."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ProblemError(key, f"{what} is not valid YAML: {exc}") from None
+    except (ValueError, TypeError, OverflowError, RecursionError) as exc:
+        raise ProblemError(key, f"{what} is not valid YAML: {type(exc).__name__}: {exc}") from None
 
 
 def _validate(raw: dict, overrides: typing.Sequence[str]) -> Problem:
@@ -366,6 +392,7 @@ def _validate(raw: dict, overrides: typing.Sequence[str]) -> Problem:
         _apply_override(raw, item)
     problem = _build(Problem, raw, "")
     _check_physics(problem)
+    _check_initial_state(problem)
     return problem
 
 
@@ -377,14 +404,13 @@ def problem_to_dict(problem: Problem) -> dict:
 def _apply_override(raw: dict, item: str) -> None:
     key, sep, value = item.partition("=")
     key = key.strip()
-    if not sep or not key:
-        raise ProblemError(item, "an override must look like KEY=VALUE, e.g. crane.m=3000")
-    try:
-        parsed = yaml.safe_load(value)
-    except yaml.YAMLError as exc:
-        raise ProblemError(key, f"cannot parse the value {value!r}: {exc}") from None
+    parts = [part.strip() for part in key.split(".")]
+    if not sep or not key or not all(parts):
+        raise ProblemError(
+            f"--set {item}", "an override must look like KEY=VALUE, e.g. crane.m=3000"
+        )
+    parsed = _yaml_load(value, f"the value {value!r}", key)
     node = raw
-    parts = key.split(".")
     for depth, part in enumerate(parts[:-1]):
         child = node.get(part)
         if child is None:
@@ -436,8 +462,10 @@ def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
             raise ProblemError(path, f"is {_describe(value)}; expected true or false")
         return value
     if origin is Literal:
-        if value not in args:
-            raise ProblemError(path, f"is {value!r}; expected one of {list(args)}")
+        if isinstance(value, bool) or value not in args:
+            close = difflib.get_close_matches(str(value), [str(a) for a in args], n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close and close[0] != str(value) else ""
+            raise ProblemError(path, f"is {_describe(value)}; expected one of {list(args)}{hint}")
         return value
     if hint is float:
         if isinstance(value, str) and _YAML12_FLOAT.fullmatch(value.strip()):
@@ -448,7 +476,10 @@ def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
             raise ProblemError(
                 path, f"is {_describe(value)}; expected a number ({_expected(f, hint)})"
             )
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:
+            value = math.inf
         if not math.isfinite(value):
             raise ProblemError(path, f"is {value}; expected a finite number")
         check = f.metadata.get("check")
@@ -468,51 +499,217 @@ def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
 
 
 def _check_physics(p: Problem) -> None:
-    """Cross-field conditions no single field can express."""
+    """Cross-field conditions no single field can express (no model needed)."""
     for name in ("slew", "hoist"):
-        m: Motor = getattr(p.motors, name)
-        key = f"motors.{name}"
-        if m.omega_n >= m.omega_0:
-            raise ProblemError(
-                f"{key}.omega_n",
-                f"is {m.omega_n:g} rad/s; must be below omega_0 = {m.omega_0:g} rad/s "
-                "(an induction motor runs below synchronous speed)",
-            )
-        if m.M_cr <= m.M_n:
-            raise ProblemError(
-                f"{key}.M_cr", f"is {m.M_cr:g} N m; must exceed M_n = {m.M_n:g} N m (lambda > 1)"
-            )
-        if m.overload is not None:
-            if m.overload <= 1:
-                raise ProblemError(f"{key}.overload", f"is {m.overload:g}; must be > 1")
-            ratio = m.M_cr / m.M_n
-            if abs(m.overload - ratio) > 0.01 * ratio:
-                used = "overload" if m.critical_slip_from == "overload" else "M_cr/M_n"
-                warnings.warn(
-                    f"{key}: overload = {m.overload:g} but M_cr/M_n = {ratio:.3g}; "
-                    f"the critical slip uses {used} ({key}.critical_slip_from)",
-                    stacklevel=3,
-                )
-        elif m.critical_slip_from == "overload":
-            raise ProblemError(f"{key}.overload", "missing (critical_slip_from is 'overload')")
-    c = p.crane
+        _check_motor(p.motors, name)
+    c, u0 = p.crane, p.initial.u0
+    # The rope's unstretched length beta r = n u - m g/(n C2) must stay positive once it
+    # carries the load: the static stretch has to be shorter than the rope.
     stretch = c.m * c.g / (c.n * c.C2)
-    if stretch >= c.n * p.initial.u0:
+    if stretch >= c.n * u0:
         raise ProblemError(
-            "crane.C2",
-            f"static rope stretch m g/(n C2) = {stretch:.3g} m exceeds the rope length "
-            f"n u0 = {c.n * p.initial.u0:.3g} m",
+            "initial.u0",
+            f"is {u0:g} m; the rope (n u0 = {c.n * u0:.4g} m of it) is not longer than its "
+            f"static stretch m g/(n C2) = {stretch:.4g} m (crane.m, crane.n, crane.C2): "
+            "expected a longer rope or a stiffer one",
         )
-    if p.simulation.dt > p.simulation.t_end:
-        raise ProblemError("simulation.dt", f"is {p.simulation.dt:g} s, longer than t_end")
+    s = p.simulation
+    if s.dt > s.t_end:
+        raise ProblemError("simulation.dt", f"is {s.dt:g} s; must not exceed t_end = {s.t_end:g} s")
+    if s.rtol >= 1:
+        raise ProblemError("simulation.rtol", f"is {s.rtol:g}; expected a relative tolerance < 1")
+    if p.initial.state == "steady":
+        _check_steady_possible(p)
+    if p.optimal is not None:
+        _check_optimal(p, p.optimal)
+
+
+def _check_motor(motors: Motors, name: str) -> None:
+    m: Motor = getattr(motors, name)
+    key = f"motors.{name}"
+    if m.omega_n >= m.omega_0:
+        raise ProblemError(
+            f"{key}.omega_n",
+            f"is {m.omega_n:g} rad/s; must be below omega_0 = {m.omega_0:g} rad/s "
+            "(an induction motor runs below synchronous speed)",
+        )
+    if m.M_cr <= m.M_n:
+        raise ProblemError(
+            f"{key}.M_cr",
+            f"is {m.M_cr:g} N m; must exceed M_n = {m.M_n:g} N m (overload ratio "
+            "lambda = M_cr/M_n > 1)",
+        )
+    if m.overload is not None:
+        if m.overload <= 1:
+            raise ProblemError(
+                f"{key}.overload", f"is {m.overload:g}; the overload ratio lambda must be > 1"
+            )
+        ratio = m.M_cr / m.M_n
+        if abs(m.overload - ratio) > 0.01 * ratio:
+            used = "overload" if m.critical_slip_from == "overload" else "M_cr/M_n"
+            warnings.warn(
+                f"{key}: overload = {m.overload:g} but M_cr/M_n = {ratio:.3g}; "
+                f"the critical slip uses {used} ({key}.critical_slip_from)",
+                stacklevel=4,
+            )
+    elif m.critical_slip_from == "overload":
+        raise ProblemError(
+            f"{key}.overload", "missing (critical_slip_from is 'overload'; expected lambda > 1)"
+        )
+
+
+def _check_steady_possible(p: Problem) -> None:
+    """Necessary conditions for steady slewing with steady lowering (no model needed)."""
+    c, slew, hoist = p.crane, p.motors.slew, p.motors.hoist
+    if c.M0 >= slew.torque_limit_axis:
+        raise ProblemError(
+            "crane.M0",
+            f"is {c.M0:g} N m; initial.state 'steady' needs the slewing motor to overcome it, "
+            f"but it delivers at most i eta M_cr = {slew.torque_limit_axis:.4g} N m at the "
+            "column axis: no steady slewing exists",
+        )
+    hold = c.m * c.g * c.r / c.n
+    if hold >= hoist.torque_limit_axis:
+        raise ProblemError(
+            "crane.m",
+            f"is {c.m:g} kg; its static drum torque m g r/n = {hold:.4g} N m exceeds the hoist "
+            f"motor's largest torque i eta M_cr = {hoist.torque_limit_axis:.4g} N m: the load "
+            "runs away, no steady lowering exists for initial.state 'steady'",
+        )
+
+
+def _check_optimal(p: Problem, opt: Optimal) -> None:
+    """The optimal control section against the rest of the file (no model needed)."""
+    period = 2 * math.pi * math.sqrt(p.initial.u0 / p.crane.g)
+    if opt.hold is not None and opt.hold < 2 * period:
+        raise ProblemError(
+            "optimal.hold",
+            f"is {opt.hold:g} s; must cover at least two pendulum periods "
+            f"(2 x 2 pi sqrt(u0/g) = {2 * period:.4g} s)",
+        )
+    if opt.free_final_time and opt.min_final_time >= opt.final_time:
+        raise ProblemError(
+            "optimal.min_final_time",
+            f"is {opt.min_final_time:g} s; must be below final_time = {opt.final_time:g} s",
+        )
+    if opt.kind in ("braking", "cycle") and opt.target.slew_angle is None:
+        raise ProblemError(
+            "optimal.target.slew_angle", f"missing (needed for kind '{opt.kind}') [rad]"
+        )
+    if opt.kind == "cycle" and p.initial.state == "steady":
+        raise ProblemError(
+            "initial.state", "is 'steady'; a rest-to-rest cycle (optimal.kind) starts at rest"
+        )
+    if opt.kind == "braking" and p.initial.state != "steady":
+        raise ProblemError(
+            "initial.state",
+            f"is {p.initial.state!r}; braking (optimal.kind) starts from 'steady'",
+        )
+    if opt.kind == "braking" and p.model.resistance == "constant":
+        raise ProblemError(
+            "model.resistance",
+            "is 'constant'; a crane braked to rest (optimal.kind 'braking') needs "
+            "'smooth_sign' (a constant -M0 would keep turning the column backwards at rest)",
+        )
+    if opt.kind in ("startup", "braking"):
+        for name in ("slew", "hoist"):
+            f_n = getattr(p.motors, name).f_n
+            if opt.limits.frequency_max < f_n:
+                raise ProblemError(
+                    "optimal.limits.frequency_max",
+                    f"is {opt.limits.frequency_max:g} Hz; kind '{opt.kind}' runs at the rated "
+                    f"frequency motors.{name}.f_n = {f_n:g} Hz, so it must be >= that",
+                )
+    if opt.collocation.degree > 9:
+        raise ProblemError(
+            "optimal.collocation.degree",
+            f"is {opt.collocation.degree:g}; CasADi's collocation points exist for degrees 1 to 9",
+        )
+    for key, value in opt.ipopt.items():
+        where = f"optimal.ipopt.{key}"
+        if not isinstance(key, str):
+            raise ProblemError(where, "an IPOPT option name must be text")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ProblemError(where, f"is {value}; expected a finite number")
+        if not isinstance(value, (str, int, float)):
+            raise ProblemError(where, f"is {_describe(value)}; expected text or a number")
+
+
+def _check_initial_state(p: Problem) -> None:
+    """The initial state must exist and lie in the model's domain.
+
+    'paper' is explicit (checked by :func:`_check_physics`). 'static' and 'steady' are
+    equilibria the model must have: they are found by Newton's method on the model's own
+    accelerations (CasADi, built once per process and cached).
+    """
+    if p.initial.state == "paper":
+        return
+    import numpy as np
+
+    from . import equilibrium
+    from .model import build_model, parameter_vector
+
+    model = build_model(p.model)
+    params = parameter_vector(p)
+    u0 = p.initial.u0
+    if p.initial.state == "static":
+        try:
+            st = equilibrium.rest(model, params, u0)
+        except (ProblemError, RuntimeError) as exc:
+            raise ProblemError(
+                "initial.state", f"is 'static', but this crane has no rest state: {exc}"
+            ) from None
+        if not np.all(np.isfinite(st.x)):
+            raise ProblemError("initial.state", "is 'static'; the rest state is not finite")
+        return
+    slew, hoist, c = p.motors.slew, p.motors.hoist, p.crane
+    what = (
+        "is 'steady', but no steady slewing with steady lowering at the rated frequencies was "
+        "found for this crane"
+    )
+    try:
+        st = equilibrium.steady_motion(model, params, u0, [slew.f_n, hoist.f_n])
+    except (ProblemError, RuntimeError) as exc:
+        raise ProblemError("initial.state", f"{what}: {_last_line(str(exc))}") from None
+    x = st.x
+    if not np.all(np.isfinite(x)):
+        raise ProblemError("initial.state", f"{what} (Newton's method gave a non-finite state)")
+    if x[4] <= 0:
+        raise ProblemError(
+            "initial.state",
+            f"{what}: the only solution found has the load radius x = {x[4]:.4g} m <= 0 "
+            f"(crane.z = {c.z:g} m)",
+        )
+    for k, (name, m, speed) in enumerate(
+        (("slew", slew, st.slew_speed), ("hoist", hoist, c.n * st.lowering_speed / c.r))
+    ):
+        slip = m.omega_0 - m.i * speed
+        crit = m.s_cr * m.omega_0
+        if not abs(slip) < crit:
+            raise ProblemError(
+                "initial.state",
+                f"{what}: the solution found runs motor {k + 1} (motors.{name}) at slip speed "
+                f"{slip:.4g} rad/s, beyond its critical slip speed {crit:.4g} rad/s (the "
+                "unstable branch of the Kloss curve)",
+            )
+
+
+def _last_line(text: str) -> str:
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else text
 
 
 def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlevel = 3
+
+
 def _describe(value: Any) -> str:
-    return "empty" if value is None else f"{value!r} ({type(value).__name__})"
+    return "empty" if value is None else f"{_REPR.repr(value)} ({type(value).__name__})"
 
 
 def _expected(f: dataclasses.Field, hint: Any) -> str:

@@ -254,7 +254,18 @@ def _steady_summary(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) -
     y = np.array(model.outputs(st.x, st.tau, p)).ravel()
     out = dict(zip(model.output_names, y, strict=True))
     keys = ("phi_dot", "alpha_dot", "u_dot", "nu_r", "nu", "M_el1", "M_el2", "M1", "M2", "P1")
-    return {k: float(out[k]) for k in keys}
+    summary = {k: float(out[k]) for k in keys}
+    # While lowering goes on, the steady sway position moves with the rope length; its
+    # slope lets the metrics follow it (ν_r,ss(u) = ν_r,ss(u_end) + slope (u − u_end)).
+    du = 0.5
+    try:
+        st2 = equilibrium.steady_motion(model, p, float(u) - du, f)
+        z = p[model.parameter_names.index("z")]
+        summary["nu_r_du"] = (summary["nu_r"] - (st2.x[4] - z) / (float(u) - du)) / du
+        summary["u"] = float(u)
+    except ProblemError:
+        pass
+    return summary
 
 
 def _integrator_stats(integrator: ca.Function) -> dict:
