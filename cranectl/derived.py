@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 from . import equilibrium
-from .model import build_model, parameter_vector
 from .errors import ProblemError
+from .model import build_model, parameter_vector
 from .problem import Problem
 
 
