@@ -10,7 +10,7 @@ about cranes.  It solves
         + \int_0^T \dot u^\top R\,\dot u\,dt
 
     \text{s.t.}\quad
-        \dot x = f(x, u, p),\qquad
+        E(x, u, p)\,\dot x = f(x, u, p),\qquad
         g_{lb} \le g(x, u, p) \le g_{ub},\qquad
         x_{lb} \le x \le x_{ub},\qquad u_{lb} \le u \le u_{ub},
 
@@ -18,7 +18,11 @@ about cranes.  It solves
         h_{lb} \le h_f\big(x(T), u(T), p\big) \le h_{ub},\qquad
         \dot u_{lb} \le \dot u \le \dot u_{ub},
 
-with a fixed final time :math:`T` or :math:`T \in [T_{min}, T_{max}]`.
+with a fixed final time :math:`T` or :math:`T \in [T_{min}, T_{max}]`.  The mass
+matrix :math:`E` is the identity unless given (``OCP.mass``): mechanical models
+:math:`M(q)\ddot q = r(q, \dot q)` are then stated without the symbolic inverse
+:math:`M^{-1}`, whose first and second derivatives dominate the cost of the NLP
+(see *Implicit dynamics* below).
 
 Discretisation
 --------------
@@ -43,6 +47,8 @@ only scales :math:`h` (the usual time-scaling trick) and the mesh stays fixed.
   .. math:: \sum_{r=0}^{d} C_{rj}\, x_{k,r} = h\, f(x_{k,j}, u_k, p),
             \qquad C_{rj} = \ell_r'(\tau_j).
 
+  With a mass matrix the defects are
+  :math:`E(x_{k,j}, u_k, p) \sum_r C_{rj} x_{k,r} = h\, f(x_{k,j}, u_k, p)`.
 * **Continuity**: :math:`x_{k+1} = \sum_r D_r x_{k,r}` with :math:`D_r = \ell_r(1)`.
 * **Quadrature**: :math:`\int_{t_k}^{t_{k+1}} L\,dt \approx h \sum_j B_j L(x_{k,j}, u_k, p)`
   with :math:`B_j = \int_0^1 \ell_j(\tau)\,d\tau`.
@@ -52,11 +58,26 @@ Gauss-Legendre of order :math:`2d`, as long as the solution is smooth *and the
 optimal control is representable*; a continuous optimal control approximated by
 piecewise constants limits the cost error to :math:`O(h^2)`.
 
+Implicit dynamics
+-----------------
+With ``OCP.mass`` the defect rows are linear in :math:`\dot x` and only
+:math:`E` and :math:`f` are differentiated (twice, for the exact Hessian), never
+:math:`E^{-1} f`.  The path and terminal functions may take the state
+derivative as a fourth input (``g(x, u, p, xdot)``), so a constraint on, say, a
+torque rate does not re-evaluate the dynamics: at the collocation points it
+receives the collocation polynomial's derivative :math:`\sum_r C_{rj} x_{k,r}/h`
+(equal to :math:`E^{-1}f` wherever the defects vanish, i.e. at every feasible
+point), at the interval starts and the final time the exact :math:`E^{-1} f`
+(a symbolic solve, but at one point per interval instead of one per node).
+
 Scaling
 -------
 The NLP variables are :math:`\tilde x = x / s_x` and :math:`\tilde u = u / s_u`, and
 the defect and continuity rows are divided by :math:`s_x`, so that with good scale
-factors all variables and equality rows are :math:`O(1)` for IPOPT.
+factors all variables and equality rows are :math:`O(1)` for IPOPT.  With a mass
+matrix the defect rows have the units of :math:`E x` (e.g. forces and torques),
+so they are divided by ``OCP.defect_scale`` instead (default :math:`s_x`, right
+only if :math:`E` is :math:`O(1)`).
 """
 
 from __future__ import annotations
@@ -123,8 +144,9 @@ class OCP:
     Parameters
     ----------
     dynamics
-        :math:`f(x, u, p) \to \dot x`.  ``nx``, ``nu`` and ``n_p`` are read from
-        its inputs; ``nu`` and ``n_p`` may be 0.
+        :math:`f(x, u, p) \to \dot x` (or the right-hand side of
+        :math:`E\dot x = f` if ``mass`` is given).  ``nx``, ``nu`` and ``n_p`` are
+        read from its inputs; ``nu`` and ``n_p`` may be 0.
     T
         Fixed final time, or ``(T_min, T_max)`` with ``0 < T_min <= T_max < inf``
         for a free final time (``T`` becomes a decision variable).
@@ -137,6 +159,8 @@ class OCP:
         every interval start and every collocation point (and, for Gauss-Legendre
         whose points exclude :math:`\tau = 1`, also at the final time).
         Defaults: ``path_lb = -inf``, ``path_ub = 0`` (i.e. :math:`g \le 0`).
+        ``g(x, u, p, xdot)`` with a fourth input receives the state derivative
+        (see *Implicit dynamics* in the module docstring).
     x_lb, x_ub, u_lb, u_ub
         Simple bounds, enforced on all grid and collocation states and on all
         controls.  Default :math:`\mp\infty`.
@@ -146,12 +170,19 @@ class OCP:
         :math:`h_0(x_0, p) \to` vector, constrained to :math:`h_0 = 0`.
     terminal, terminal_lb, terminal_ub
         :math:`h_f(x_f, u_f, p) \to` vector with bounds (``u_f = u_{N-1}``).
-        Default bounds 0, i.e. an equality.
+        Default bounds 0, i.e. an equality.  ``h_f(x_f, u_f, p, xdot_f)`` with a
+        fourth input receives the exact state derivative at the final time.
     x_scale, u_scale
         Positive scale factors; the NLP works on ``x / x_scale``, ``u / u_scale``.
         Default ones.
     control_rate
         Optional :class:`ControlRate` penalty and/or bounds.
+    mass
+        :math:`E(x, u, p) \to` ``nx x nx`` non-singular mass matrix of the implicit
+        dynamics :math:`E\dot x = f`; ``None`` for the identity (explicit ODE).
+    defect_scale
+        Positive scale of the defect rows :math:`E\dot x - f` (typical magnitude
+        of :math:`E x`, per row); default ``x_scale``.  Only used with ``mass``.
     """
 
     dynamics: ca.Function
@@ -173,6 +204,8 @@ class OCP:
     x_scale: ArrayLike | None = None
     u_scale: ArrayLike | None = None
     control_rate: ControlRate | None = None
+    mass: ca.Function | None = None
+    defect_scale: ArrayLike | None = None
 
     def __post_init__(self) -> None:
         f = self.dynamics
@@ -182,19 +215,26 @@ class OCP:
             raise ValueError(f"dynamics returns {f.numel_out(0)} values for nx={self.nx}")
         # Check every user function against the dimensions of f, so a mistake is
         # reported here by name instead of as an obscure CasADi error later.
+        xup = [self.nx, self.nu, self.n_p]
         expected = {
-            "stage_cost": (self.stage_cost, [self.nx, self.nu, self.n_p]),
-            "terminal_cost": (self.terminal_cost, [self.nx, self.n_p, 1]),
-            "path": (self.path, [self.nx, self.nu, self.n_p]),
-            "initial": (self.initial, [self.nx, self.n_p]),
-            "terminal": (self.terminal, [self.nx, self.nu, self.n_p]),
+            "stage_cost": (self.stage_cost, [xup]),
+            "terminal_cost": (self.terminal_cost, [[self.nx, self.n_p, 1]]),
+            "path": (self.path, [xup, [*xup, self.nx]]),
+            "initial": (self.initial, [[self.nx, self.n_p]]),
+            "terminal": (self.terminal, [xup, [*xup, self.nx]]),
+            "mass": (self.mass, [xup]),
         }
-        for name, (fun, dims) in expected.items():
+        for name, (fun, allowed) in expected.items():
             if fun is None:
                 continue
             got = [fun.numel_in(i) for i in range(fun.n_in())]
-            if got != dims or fun.n_out() != 1:
-                raise ValueError(f"{name} must take inputs of sizes {dims} and return one output")
+            if got not in allowed or fun.n_out() != 1:
+                sizes = " or ".join(str(dims) for dims in allowed)
+                raise ValueError(f"{name} must take inputs of sizes {sizes} and return one output")
+        if self.mass is not None and self.mass.size_out(0) != (self.nx, self.nx):
+            raise ValueError(f"mass must return an {self.nx} x {self.nx} matrix")
+        if self.defect_scale is not None and np.size(self.defect_scale) not in (1, self.nx):
+            raise ValueError(f"defect_scale must have {self.nx} entries")
         for name in ("stage_cost", "terminal_cost"):
             fun = getattr(self, name)
             if fun is not None and fun.numel_out(0) != 1:
@@ -227,6 +267,16 @@ class OCP:
     def free_time(self) -> bool:
         """Whether the final time is a decision variable."""
         return isinstance(self.T, tuple)
+
+    @property
+    def implicit(self) -> bool:
+        """Whether the dynamics are ``E(x, u, p) xdot = f(x, u, p)`` (``mass`` given)."""
+        return self.mass is not None
+
+
+def _takes_xdot(fun: ca.Function | None) -> bool:
+    """Whether a path or terminal function has the optional fourth input ``xdot``."""
+    return fun is not None and fun.n_in() == 4
 
 
 @dataclass(frozen=True)
@@ -413,6 +463,22 @@ class OCPResult:
 # --------------------------------------------------------------------------- #
 # Transcription
 # --------------------------------------------------------------------------- #
+#: Function options of the per-interval derivative Functions with ``compile=True``:
+#: C code generated and compiled once (by CasADi's JIT with the system compiler).
+_JIT_OPTIONS: dict[str, Any] = {
+    "jit": True,
+    "compiler": "shell",
+    "jit_options": {"flags": ["-O1"], "verbose": False},
+}
+
+#: IPOPT defaults under the user's options.  A smaller initial barrier parameter
+#: than IPOPT's 0.1: the guess of a collocation NLP (a simulation, an interpolation)
+#: is usually near-feasible, and a large mu first pushes it far into the interior.
+#: Measured on the crane start-up (N = 100, radau 3): mu_init = 0.1 stalls at an
+#: acceptable point of cost 8.35 (41 iterations), 1e-3 converges to 8.1982
+#: (Solve_Succeeded, 36 iterations); at N = 10 0.1 ends infeasible, 1e-3 acceptable.
+DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3}
+
 #: IPOPT options used on top of the user's for warm starts.  The earlier point and
 #: its multipliers are taken as they are (tiny pushes into the interior), and the
 #: barrier parameter starts near its final value: with the default mu_init = 0.1
@@ -556,16 +622,29 @@ class Transcription:
         *,
         warm_start_options: Mapping[str, Any] | None = None,
         violation_tol: float = 1e-6,
+        derivatives: Literal["structured", "casadi"] = "structured",
+        parallel: int = 1,
+        compile: bool = False,
     ) -> None:
         start = time.perf_counter()
         self.ocp = ocp
         self.method = method if method is not None else Collocation()
         self.violation_tol = violation_tol
+        if derivatives not in ("structured", "casadi"):
+            raise ValueError("derivatives must be 'structured' or 'casadi'")
+        if parallel < 1:
+            raise ValueError("parallel must be >= 1")
+        self._parallel = int(parallel)
+        self._local_options = _JIT_OPTIONS if compile else {}
+        self._nlp_function_options: dict[str, Any] = {}
         self._ipopt = self._ipopt_options(ipopt_options, verbose)
         self._warm_ipopt = {**self._ipopt, **WARM_START_OPTIONS, **_strip(warm_start_options)}
         self._verbose = verbose
         self._normalise_data()
         self._nlp = self._build_nlp()
+        self._derivative_functions = (
+            self._structured_derivatives() if derivatives == "structured" else {}
+        )
         self.solver: ca.Function = self._nlpsol(self._ipopt, "collocation")
         self._warm_solver: ca.Function | None = None
         self.build_time_s = time.perf_counter() - start
@@ -575,12 +654,25 @@ class Transcription:
     @staticmethod
     def _ipopt_options(options: Mapping[str, Any] | None, verbose: bool) -> dict[str, Any]:
         quiet = {"print_level": 0, "sb": "yes"}
-        return {**({"print_level": 5} if verbose else quiet), **_strip(options)}
+        return {
+            **DEFAULT_IPOPT_OPTIONS,
+            **({"print_level": 5} if verbose else quiet),
+            **_strip(options),
+        }
 
     def _nlpsol(self, ipopt: dict[str, Any], name: str) -> ca.Function:
         # error_on_fail=False: failures are reported in the result, the caller decides.
-        opts = {"ipopt": ipopt, "print_time": self._verbose, "error_on_fail": False}
+        opts = {
+            "ipopt": ipopt,
+            "print_time": self._verbose,
+            "error_on_fail": False,
+            **self._derivative_functions,
+        }
         return ca.nlpsol(name, "ipopt", self._nlp, opts)
+
+    def _map_options(self) -> tuple[Any, ...]:
+        """``Function.map`` arguments: serial, or threads over the intervals."""
+        return ("thread", self._parallel) if self._parallel > 1 else ()
 
     def _normalise_data(self) -> None:
         """Turn the OCP's optional array-likes into float vectors once."""
@@ -595,6 +687,12 @@ class Transcription:
         self._u_lb = _vector(ocp.u_lb, nu, -np.inf, "u_lb")
         self._u_ub = _vector(ocp.u_ub, nu, np.inf, "u_ub")
         self._x0 = None if ocp.x0 is None else _vector(ocp.x0, nx, 0.0, "x0")
+        # Defect rows: in units of x for an ODE, of E x for implicit dynamics.
+        self._sdef = _vector(ocp.defect_scale, nx, 1.0, "defect_scale") if ocp.implicit else None
+        if ocp.implicit and ocp.defect_scale is None:
+            self._sdef = self._sx
+        if self._sdef is not None and np.any(self._sdef <= 0):
+            raise ValueError("defect_scale must be positive")
         if isinstance(ocp.T, tuple):
             self._T_range = (float(ocp.T[0]), float(ocp.T[1]))
         else:
@@ -606,7 +704,7 @@ class Transcription:
         ocp, meth = self.ocp, self.method
         nx, nu, n_p, N, d = ocp.nx, ocp.nu, ocp.n_p, meth.N, meth.degree
         C, D, B = meth.coefficients()
-        interval = self._interval_function(C, D, B)
+        local = self._local_function(C, D, B)
 
         # Decision vector layout (see class docstring).
         sizes = [nx * (N + 1), nx * N * d, nu * N, int(ocp.free_time)]
@@ -615,100 +713,265 @@ class Transcription:
         w = ca.MX.sym("w", int(offsets[-1]))
         p = ca.MX.sym("p", n_p)
         Xg = ca.reshape(w[int(offsets[0]) : int(offsets[1])], nx, N + 1)
-        Xc = ca.reshape(w[int(offsets[1]) : int(offsets[2])], nx, N * d)
         U = ca.reshape(w[int(offsets[2]) : int(offsets[3])], nu, N)
         T = w[int(offsets[3])] * self._T_scale if ocp.free_time else ca.MX(self._T_range[0])
         h = T / N
 
-        defects, x_end, quad, g_colloc, g_start = interval.map(N)(Xg[:, :N], Xc, U, p, h)
+        # Interval k sees only its own variables z_k (indices self._z_index[:, k]).
+        self._z_index = self._local_indices()
+        Z = ca.reshape(w[self._z_index.ravel(order="F").tolist()], *self._z_index.shape)
+        local_rows, quad = local.map(N)(Z, p)
+        self._local = local
 
         sx, su = self._sx, self._su
         x_f = Xg[:, N] * sx
         u_f = U[:, N - 1] * su
+        # The exact state derivative at the final time, for functions that take it.
+        needs_xdot_f = _takes_xdot(ocp.terminal) or (
+            meth.scheme == "legendre" and _takes_xdot(ocp.path)
+        )
+        extra_f = [self._state_derivative()(x_f, u_f, p)] if needs_xdot_f else []
         rows = _RowBuilder()
         zeros_x = np.zeros(nx)
-        rows.add("dynamics", defects, zeros_x, zeros_x, np.arange(N * d) // d, sx)
-        rows.add("continuity", Xg[:, 1:] - x_end, zeros_x, zeros_x, np.arange(N), sx)
+        defect_scale = self._sdef if ocp.implicit else sx
+        blocks = self._local_blocks(local_rows)
+        rows.add("dynamics", blocks[0], zeros_x, zeros_x, np.arange(N * d) // d, defect_scale)
+        rows.add("continuity", blocks[1], zeros_x, zeros_x, np.arange(N), sx)
         if ocp.path is not None:
             ng = ocp.path.numel_out(0)
             g_lb = _vector(ocp.path_lb, ng, -np.inf, "path_lb")
             g_ub = _vector(ocp.path_ub, ng, 0.0, "path_ub")
-            rows.add("path", g_start, g_lb, g_ub, np.arange(N))
-            rows.add("path", g_colloc, g_lb, g_ub, np.arange(N * d) // d)
-            if meth.scheme == "legendre":  # Legendre points exclude the interval end
-                rows.add("path", ocp.path(x_f, u_f, p), g_lb, g_ub, N - 1)
+            rows.add("path", blocks[2], g_lb, g_ub, np.arange(N))
+            rows.add("path", blocks[3], g_lb, g_ub, np.arange(N * d) // d)
+        # Rows so far are entries of local_rows, which the structured derivatives
+        # differentiate interval by interval; the few rows below are not per interval.
+        idx = np.arange(local_rows.numel()).reshape(local_rows.shape, order="F")
+        self._local_row_order = np.concatenate(
+            [b.ravel(order="F") for b in self._local_blocks(idx)[: 4 if ocp.path else 2]]
+        )
+        n_local_blocks = len(rows.expr)
+        rest = rows  # the same builder: rows are labelled in order
+        if ocp.path is not None and meth.scheme == "legendre":
+            # Legendre points exclude the interval end: the final state gets its own rows.
+            extra = extra_f if _takes_xdot(ocp.path) else []
+            rest.add("path", ocp.path(x_f, u_f, p, *extra), g_lb, g_ub, N - 1)
         if ocp.initial is not None:
             h0 = ocp.initial(Xg[:, 0] * sx, p)
-            rows.add("initial", h0, np.zeros(h0.numel()), np.zeros(h0.numel()), 0)
+            rest.add("initial", h0, np.zeros(h0.numel()), np.zeros(h0.numel()), 0)
         if ocp.terminal is not None:
-            hf = ocp.terminal(x_f, u_f, p)
+            hf = ocp.terminal(x_f, u_f, p, *(extra_f if _takes_xdot(ocp.terminal) else []))
             nf = hf.numel()
             hf_lb = _vector(ocp.terminal_lb, nf, 0.0, "terminal_lb")
             hf_ub = _vector(ocp.terminal_ub, nf, 0.0, "terminal_ub")
-            rows.add("terminal", hf, hf_lb, hf_ub, N - 1)
+            rest.add("terminal", hf, hf_lb, hf_ub, N - 1)
 
-        J = ca.sum2(quad)
+        J_rest = ca.MX(0)
         if ocp.terminal_cost is not None:
-            J += ocp.terminal_cost(x_f, p, T)
+            J_rest += ocp.terminal_cost(x_f, p, T)
         rate = ocp.control_rate
         if rate is not None and nu > 0 and N > 1:
             du = (U[:, 1:] - U[:, :-1]) * su / h  # (u_{k+1} - u_k) / h, physical units
             if rate.weight is not None:
                 R = _vector(rate.weight, nu, 0.0, "control_rate.weight")
-                J += h * ca.sum1(ca.sum2(ca.DM(R) * du**2))
+                J_rest += h * ca.sum1(ca.sum2(ca.DM(R) * du**2))
             if rate.lb is not None or rate.ub is not None:
                 du_lb = _vector(rate.lb, nu, -np.inf, "control_rate.lb")
                 du_ub = _vector(rate.ub, nu, np.inf, "control_rate.ub")
-                rows.add("control_rate", du, du_lb, du_ub, np.arange(1, N))
+                rest.add("control_rate", du, du_lb, du_ub, np.arange(1, N))
 
         g, self._lbg, self._ubg, self._g_rows = rows.build()
         self._lbw, self._ubw, self._w_rows = self._variable_bounds()
-        return {"x": w, "p": p, "f": J, "g": g}
+        self._rest = {"f": J_rest, "g": ca.vertcat(ca.MX(0, 1), *rows.expr[n_local_blocks:])}
+        return {"x": w, "p": p, "f": ca.sum2(quad) + J_rest, "g": g}
 
-    def _interval_function(self, C: FloatArray, D: FloatArray, B: FloatArray) -> ca.Function:
-        """One interval: scaled nodes -> (defects, end state, quadrature, path values)."""
-        # SX gives a faster, flatter graph; user Functions built from MX-only
-        # operations cannot be called with SX, then fall back to MX.
-        try:
-            return self._interval_function_with(ca.SX, C, D, B)
-        except (RuntimeError, NotImplementedError):
-            return self._interval_function_with(ca.MX, C, D, B)
+    def _structured_derivatives(self) -> dict[str, ca.Function]:
+        """``grad_f``, ``jac_g`` and ``hess_lag`` for nlpsol, assembled interval by interval.
 
-    def _interval_function_with(
+        CasADi differentiates the mapped MX graph by directional derivatives of the
+        whole interval Function: each of the ~nz Jacobian (and Hessian) colours
+        re-runs it numerically, multiplying by zeros wherever a seed does not reach,
+        and differentiating with respect to the parameters as well.  Here the
+        derivatives of one interval with respect to its own variables ``z_k`` are
+        formed symbolically (SX drops the structural zeros), mapped over the
+        intervals and scattered into the NLP's sparse matrices by constant index
+        arrays.  The few rows and cost terms that are not per interval (initial and
+        terminal conditions, control rates, terminal cost) are differentiated by
+        CasADi directly.  Same values as CasADi's own derivatives, to round-off.
+        """
+        nlp, rest, local = self._nlp, self._rest, self._local
+        w, p = nlp["x"], nlp["p"]
+        N, n_w, n_g = self.method.N, self.n_w, self.n_g
+        zi = self._z_index  # (nz, N)
+        n_rows = local.numel_out(0)
+        n_local = self._local_row_order.size
+        # NLP row of local row r of interval k (the local rows come first in g).
+        row_of = np.empty(n_rows * N, dtype=int)
+        row_of[self._local_row_order] = np.arange(n_local)
+        row_of = row_of.reshape(n_rows, N, order="F")
+
+        sym = ca.SX if local.is_a("SXFunction") else ca.MX
+        z, pl = sym.sym("z", local.numel_in(0)), sym.sym("p", local.numel_in(1))
+        lam_f, lam = sym.sym("lam_f"), sym.sym("lam", n_rows)
+        rows_l, quad_l = local(z, pl)
+        hess_l = ca.hessian(lam_f * quad_l + ca.dot(lam, rows_l), z)[0]
+        opts = self._local_options
+        grad_fun = ca.Function("interval_grad", [z, pl], [ca.gradient(quad_l, z)], opts)
+        jac_fun = ca.Function("interval_jac", [z, pl], [ca.jacobian(rows_l, z)], opts)
+        hess_fun = ca.Function("interval_hess", [z, pl, lam_f, lam], [hess_l], opts)
+
+        Z = ca.reshape(w[zi.ravel(order="F").tolist()], *zi.shape)
+        lam_f_nlp = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", n_g)
+        Lam = ca.reshape(lam_g[row_of.ravel(order="F").tolist()], n_rows, N)
+        k_of = np.arange(N)[None, :]
+
+        def triplets(fun: ca.Function) -> tuple[NDArray[np.int_], NDArray[np.int_]]:
+            """Local (row, col) of every nonzero of fun's output, for all intervals."""
+            r, c = (np.asarray(v, dtype=int) for v in fun.sparsity_out(0).get_triplet())
+            return np.tile(r[:, None], (1, N)), np.tile(c[:, None], (1, N))
+
+        parallel = self._map_options()
+        r, _ = triplets(grad_fun)
+        grad = _assemble(grad_fun.map(N, *parallel)(Z, p), zi[r, k_of], 0 * r, (n_w, 1))
+        grad += ca.gradient(rest["f"], w)
+
+        r, c = triplets(jac_fun)
+        jac = _assemble(
+            jac_fun.map(N, *parallel)(Z, p), row_of[r, k_of], zi[c, k_of], (n_local, n_w)
+        )
+        jac = ca.vertcat(jac, ca.jacobian(rest["g"], w))
+
+        r, c = triplets(hess_fun)
+        rows, cols = zi[r, k_of], zi[c, k_of]
+        hess = _assemble(
+            hess_fun.map(N, *parallel)(Z, p, lam_f_nlp, Lam), rows, cols, (n_w, n_w), rows <= cols
+        )
+        rest_lagrangian = lam_f_nlp * rest["f"] + ca.dot(lam_g[n_local:], rest["g"])
+        hess += ca.triu(ca.hessian(rest_lagrangian, w)[0])
+
+        f, g = nlp["f"], nlp["g"]
+        fun_opts = self._nlp_function_options
+        return {
+            "grad_f": ca.Function(
+                "nlp_grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"], fun_opts
+            ),
+            "jac_g": ca.Function(
+                "nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"], fun_opts
+            ),
+            "hess_lag": ca.Function(
+                "nlp_hess_l",
+                [w, p, lam_f_nlp, lam_g],
+                [hess],
+                ["x", "p", "lam_f", "lam_g"],
+                ["triu_hess_gamma_x_x"],
+                fun_opts,
+            ),
+        }
+
+    def _local_blocks(self, rows: Any) -> list[Any]:
+        """Split the ``(n_rows, N)`` local rows into the constraint blocks of the NLP.
+
+        Works on the MX rows and on a numpy array of their indices alike, so the
+        structured derivatives know which NLP row each local row is.
+        """
+        ocp, N, d = self.ocp, self.method.N, self.method.degree
+        nx = ocp.nx
+        ng = ocp.path.numel_out(0) if ocp.path is not None else 0
+        ends = np.cumsum([nx * d, nx, ng * d, ng])
+
+        def reshape(block: Any, m: int, n: int) -> Any:
+            if isinstance(block, np.ndarray):
+                return block.reshape(m, n, order="F")
+            return ca.reshape(block, m, n)
+
+        return [
+            reshape(rows[: ends[0], :], nx, N * d),  # defects, node by node
+            rows[ends[0] : ends[1], :],  # continuity
+            rows[ends[2] : ends[3], :],  # path at the interval start
+            reshape(rows[ends[1] : ends[2], :], ng, N * d),  # path at the nodes
+        ]
+
+    def _local_indices(self) -> NDArray[np.int_]:
+        """Indices in ``w`` of each interval's variables ``z_k``, as columns ``(nz, N)``.
+
+        ``z_k = [x_k, vec(x_{k,1..d}), u_k, x_{k+1}, (T)]``: everything the interval's
+        defects, continuity, path rows and quadrature depend on.
+        """
+        ocp, N, d = self.ocp, self.method.N, self.method.degree
+        nx, nu = ocp.nx, ocp.nu
+        o = self._offsets
+        k = np.arange(N)
+        xg = o[0] + np.arange(nx)[:, None] + nx * k[None, :]
+        xc = o[1] + np.arange(nx * d)[:, None] + nx * d * k[None, :]
+        uk = o[2] + np.arange(nu)[:, None] + nu * k[None, :]
+        parts = [xg, xc, uk, xg + nx]
+        if ocp.free_time:
+            parts.append(np.full((1, N), o[3]))
+        return np.vstack(parts).astype(int)
+
+    def _local_function(self, C: FloatArray, D: FloatArray, B: FloatArray) -> ca.Function:
+        """One interval: ``(z_k, p) -> (rows, quadrature)`` (see :meth:`_local_indices`)."""
+        return _with_sx_or_mx(lambda sym: self._local_function_with(sym, C, D, B))
+
+    def _state_derivative(self) -> ca.Function:
+        r"""``(x, u, p) -> xdot``: ``f`` for an ODE, :math:`E^{-1} f` (symbolic solve) else."""
+        ocp = self.ocp
+        if not ocp.implicit:
+            return ocp.dynamics
+
+        def build(sym: type) -> ca.Function:
+            x, u, p = sym.sym("x", ocp.nx), sym.sym("u", ocp.nu), sym.sym("p", ocp.n_p)
+            xdot = ca.solve(ocp.mass(x, u, p), ocp.dynamics(x, u, p))
+            return ca.Function("xdot", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"])
+
+        return _with_sx_or_mx(build)
+
+    def _local_function_with(
         self, sym: type, C: FloatArray, D: FloatArray, B: FloatArray
     ) -> ca.Function:
-        ocp, d = self.ocp, self.method.degree
+        ocp, N, d = self.ocp, self.method.N, self.method.degree
         nx, nu, n_p = ocp.nx, ocp.nu, ocp.n_p
-        xk = sym.sym("xk", nx)
-        xc = sym.sym("xc", nx, d)
-        uk = sym.sym("uk", nu)
+        z = sym.sym("z", int(self._offsets_local(nx, nu, d)[-1]))
         p = sym.sym("p", n_p)
-        h = sym.sym("h")
+        xk, xc, uk, x_next, t_var = ca.vertsplit(z, self._offsets_local(nx, nu, d).tolist())
+        xc = ca.reshape(xc, nx, d)
+        h = t_var * self._T_scale / N if ocp.free_time else sym(self._T_range[0] / N)
         sx = ca.DM(self._sx)
         u = uk * ca.DM(self._su)
         nodes = [xk * sx] + [xc[:, j] * sx for j in range(d)]  # physical units
 
+        path_xdot = _takes_xdot(ocp.path)
         defects, path_values = [], []
         quad = sym(0)
         for j in range(1, d + 1):
             slope = sum(C[r, j] * nodes[r] for r in range(d + 1))  # d x / d tau at tau_j
-            defects.append((h * ocp.dynamics(nodes[j], u, p) - slope) / sx)
+            rhs = ocp.dynamics(nodes[j], u, p)
+            if ocp.implicit:
+                E = ocp.mass(nodes[j], u, p)
+                defects.append((h * rhs - ca.mtimes(E, slope)) / ca.DM(self._sdef))
+                xdot = slope / h  # = E^-1 f wherever the defect vanishes
+            else:
+                defects.append((h * rhs - slope) / sx)
+                xdot = rhs
             if ocp.stage_cost is not None:
                 quad += B[j] * h * ocp.stage_cost(nodes[j], u, p)
             if ocp.path is not None:
-                path_values.append(ocp.path(nodes[j], u, p))
-        x_end = sum(D[r] * nodes[r] for r in range(d + 1)) / sx
+                path_values.append(ocp.path(nodes[j], u, p, *([xdot] if path_xdot else [])))
+        continuity = x_next - sum(D[r] * nodes[r] for r in range(d + 1)) / sx
+        parts = [*defects, continuity]
         if ocp.path is not None:
-            g_colloc, g_start = ca.horzcat(*path_values), ocp.path(nodes[0], u, p)
-        else:
-            g_colloc, g_start = sym(0, d), sym(0, 1)
+            # The interval start is no collocation point of this interval: there the
+            # derivative (with this interval's control) has to be computed.
+            extra = [self._state_derivative()(nodes[0], u, p)] if path_xdot else []
+            parts += [*path_values, ocp.path(nodes[0], u, p, *extra)]
         return ca.Function(
-            "interval",
-            [xk, xc, uk, p, h],
-            [ca.horzcat(*defects), x_end, quad, g_colloc, g_start],
-            ["xk", "xc", "uk", "p", "h"],
-            ["defects", "x_end", "quad", "g_colloc", "g_start"],
+            "interval", [z, p], [ca.vertcat(*parts), quad], ["z", "p"], ["rows", "quad"]
         )
+
+    def _offsets_local(self, nx: int, nu: int, d: int) -> NDArray[np.int_]:
+        """Split points of ``z_k`` into ``x_k, x_{k,1..d}, u_k, x_{k+1}, T``."""
+        sizes = [0, nx, nx * d, nu, nx, int(self.ocp.free_time)]
+        return np.cumsum(sizes).astype(int)
 
     def _variable_bounds(self) -> tuple[FloatArray, FloatArray, _Rows]:
         ocp, N, d = self.ocp, self.method.N, self.method.degree
@@ -903,6 +1166,50 @@ class Transcription:
             lam_g=np.asarray(sol["lam_g"], dtype=float).ravel(),
             p=p,
         )
+
+
+def _assemble(
+    values: ca.MX,
+    rows: NDArray[np.int_],
+    cols: NDArray[np.int_],
+    shape: tuple[int, int],
+    keep: NDArray[np.bool_] | None = None,
+) -> ca.MX:
+    """Sparse matrix with nonzero ``i`` of ``values`` at ``(rows[i], cols[i])``.
+
+    ``rows`` and ``cols`` are in the nonzero order of ``values`` (column-major, as
+    from ``sparsity.get_triplet()``); entries with ``keep`` false are dropped and
+    entries at the same position are summed.
+    """
+    rows, cols = np.asarray(rows).ravel(order="F"), np.asarray(cols).ravel(order="F")
+    source = np.arange(rows.size)
+    if keep is not None:
+        keep = np.asarray(keep).ravel(order="F")
+        rows, cols, source = rows[keep], cols[keep], source[keep]
+    nrow, ncol = shape
+    key = cols.astype(np.int64) * nrow + rows  # column-major position
+    unique, target = np.unique(key, return_inverse=True)
+    nz = values.nz[source.tolist()]
+    if unique.size == key.size:  # a permutation
+        order = np.empty_like(target)
+        order[target] = np.arange(target.size)
+        nz = nz[order.tolist()]
+    else:  # sum the duplicates with a constant 0/1 matrix
+        sum_sp = ca.Sparsity.triplet(unique.size, key.size, target.tolist(), list(range(key.size)))
+        nz = ca.mtimes(ca.DM(sum_sp, 1.0), nz)
+    u_rows, u_cols = (unique % nrow).astype(int), (unique // nrow).astype(int)
+    colind = np.concatenate([[0], np.cumsum(np.bincount(u_cols, minlength=ncol))])
+    return ca.MX(ca.Sparsity(nrow, ncol, colind.tolist(), u_rows.tolist()), nz)
+
+
+def _with_sx_or_mx(build: Callable[[type], ca.Function]) -> ca.Function:
+    """``build(ca.SX)``, or ``build(ca.MX)`` if the user Functions cannot take SX."""
+    # SX gives a faster, flatter graph; user Functions built from MX-only
+    # operations cannot be called with SX, then fall back to MX.
+    try:
+        return build(ca.SX)
+    except (RuntimeError, NotImplementedError):
+        return build(ca.MX)
 
 
 def _strip(options: Mapping[str, Any] | None) -> dict[str, Any]:

@@ -68,6 +68,10 @@ class CraneModel:
         ``(x[12], tau[2], p) -> signals[len(OUTPUTS)]``.
     mass_matrix : casadi.Function
         ``(q[6], p) -> M[6x6]``, ``M = ∂²T/∂q̇²``.
+    mass_rhs : casadi.Function
+        ``(x[12], f_supply[2], p) -> (M[6x6], rhs[6])``: the converter-fed model in
+        mass-matrix form ``M q̈ = rhs`` (the same equations as ``f``, without the
+        symbolic solve), for implicit transcriptions.
     sway : casadi.Function
         ``(x[12], p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``, the cheap sway signals for the optimiser.
     energy, rayleigh, input_power : casadi.Function
@@ -109,6 +113,16 @@ class CraneModel:
             "f", [x, fs, p], [self.f_torque(x, torques, p)], ["x", "f_supply", "p"], ["xdot"]
         )
         self.mass_matrix = ca.Function("mass_matrix", [q, p], [eom.M], ["q", "p"], ["M"])
+        # M q̈ = rhs with the drives closed, for optimisers that keep M q̈ = rhs as an implicit
+        # equation instead of differentiating the symbolic M⁻¹ rhs of f twice.
+        mass_rhs_torque = ca.Function("mass_rhs_torque", [x, tau, p], [eom.M, eom.rhs])
+        self.mass_rhs = ca.Function(
+            "mass_rhs",
+            [x, fs, p],
+            mass_rhs_torque.call([x, torques, p]),
+            ["x", "f_supply", "p"],
+            ["M", "rhs"],
+        )
         self.energy = ca.Function("energy", [x, p], [T + P], ["x", "p"], ["E"])
         self.rayleigh = ca.Function("rayleigh", [x, p], [R], ["x", "p"], ["R"])
         self.input_power = ca.Function(

@@ -108,18 +108,35 @@ def initial_references(problem: Problem, model: CraneModel, p: np.ndarray, x0: n
     if opt.kind == "braking":
         return np.array([problem.motors.slew.f_n, problem.motors.hoist.f_n])
     y = dict(zip(model.output_names, np.array(model.outputs(x0, [0, 0], p)).ravel(), strict=True))
-    hold = [-y["M_el1"], -y["M_el2"]]
+    return references_for(problem, [-y["M_el1"], -y["M_el2"]], x0[6:8])
+
+
+def references_for(problem: Problem, torques, speeds) -> np.ndarray:
+    """Converter references [Hz] at which the motors deliver ``torques`` at ``speeds``."""
     motors = (problem.motors.slew, problem.motors.hoist)
     return np.array(
         [
-            float(drives.supply_frequency(M, x0[6 + k], drives.motor_dict(m)))
-            for k, (M, m) in enumerate(zip(hold, motors, strict=True))
+            float(drives.supply_frequency(M, w, drives.motor_dict(m)))
+            for M, w, m in zip(torques, speeds, motors, strict=True)
         ]
     )
 
 
-def build_crane_ocp(problem: Problem) -> CraneOCP:
-    """State the problem file's optimal control problem on the model's Functions."""
+def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
+    """State the problem file's optimal control problem on the model's Functions.
+
+    Parameters
+    ----------
+    problem
+        A problem with an ``optimal:`` section.
+    implicit
+        State the dynamics in mass-matrix form ``E(X) Ẋ = F(X, w)`` with
+        ``E = diag(I, M(q), I)`` (:attr:`CraneModel.mass_rhs`) rather than as
+        ``Ẋ = f(X, w)`` with the model's symbolic ``M⁻¹``. The same feasible set and
+        optimum; measured at N = 100 IPOPT converges to "Solve_Succeeded" (cost 8.1982)
+        where the explicit form stalls at an acceptable point of higher cost (8.35),
+        and it evaluates somewhat cheaper (``rhs`` itself, not ``M⁻¹``, is most of ``f``).
+    """
     opt = _settings(problem)
     _check_settings(problem, opt)
     model = build_model(problem.model)
@@ -129,8 +146,9 @@ def build_crane_ocp(problem: Problem) -> CraneOCP:
     target = opt.target
     phi_T = 0.0 if target.slew_angle is None else target.slew_angle
     u_T = x0[5] + (0.0 if target.lowering is None else target.lowering)
-    M_ref = _final_elastic_torque(problem, model, p, x0)
-    P = np.concatenate([p, X_init, [phi_T, u_T, M_ref]])
+    end = end_targets(problem, model, p, x0)
+    M_ref = -problem.crane.C1 * end[0]  # the elastic torque the manoeuvre ends with
+    P = np.concatenate([p, X_init, [phi_T, u_T, M_ref], end])
 
     n_p = len(p)
     X = ca.SX.sym("X", N_OCP)
@@ -138,13 +156,28 @@ def build_crane_ocp(problem: Problem) -> CraneOCP:
     Ps = ca.SX.sym("P", len(P))
     ps, Xi = Ps[:n_p], Ps[n_p : n_p + N_X]
     x, f = X[:12], X[12:N_X]
-    xdot = model.f(x, f, ps)
-    dynamics = ca.Function("F", [X, w, Ps], [ca.vertcat(xdot, w, 0)], ["X", "w", "P"], ["Xdot"])
+    # The state derivative as the path and terminal functions receive it from the
+    # transcription (no second evaluation of the dynamics at the same node).
+    Xdot = ca.SX.sym("Xdot", N_OCP)
+    if implicit:
+        M, rhs = model.mass_rhs(x, f, ps)
+        E = ca.diagcat(ca.SX.eye(6), M, ca.SX.eye(N_OCP - 12))
+        dynamics = ca.Function(
+            "F", [X, w, Ps], [ca.vertcat(x[6:], rhs, w, 0)], ["X", "w", "P"], ["F"]
+        )
+        mass = ca.Function("E", [X, w, Ps], [E], ["X", "w", "P"], ["E"])
+        defect_scale = _defect_scale(model, p, X_init)
+    else:
+        dynamics = ca.Function(
+            "F", [X, w, Ps], [ca.vertcat(model.f(x, f, ps), w, 0)], ["X", "w", "P"], ["Xdot"]
+        )
+        mass = defect_scale = None
 
     lim, wt = opt.limits, opt.weights
     named = {n: ps[k] for k, n in enumerate(model.parameter_names)}
     tau = model.drive_torques(x, f, ps)
-    tau_rate = ca.jtimes(tau, X[:N_X], ca.vertcat(xdot, w))
+    # The drive torques depend on (q̇, f) only: their rate is linear in Ẋ.
+    tau_rate = ca.jtimes(tau, X[:N_X], Xdot[:N_X])
     slip = ca.vertcat(
         (named["omega_01"] * f[0] / named["f_n1"] - named["i1"] * x[6]) / named["domega_cr1"],
         (named["omega_02"] * f[1] / named["f_n2"] - named["i2"] * x[7]) / named["domega_cr2"],
@@ -154,7 +187,7 @@ def build_crane_ocp(problem: Problem) -> CraneOCP:
     nu_sq = sig["nu_r"] ** 2 + sig["nu_t"] ** 2
     path = ca.Function(
         "g",
-        [X, w, Ps],
+        [X, w, Ps, Xdot],
         [
             ca.vertcat(
                 slip,
@@ -187,7 +220,7 @@ def build_crane_ocp(problem: Problem) -> CraneOCP:
         end_cost += wt.time * Tsym
     terminal_cost = ca.Function("Phi", [X, Ps, Tsym], [end_cost])
 
-    terminal, t_lb, t_ub = _terminal(problem, opt, model, X, w, Ps, named, xdot)
+    terminal, t_lb, t_ub = _terminal(problem, opt, model, X, w, Ps, named, Xdot)
 
     inf = np.inf
     x_lb = np.full(N_OCP, -inf)
@@ -215,6 +248,8 @@ def build_crane_ocp(problem: Problem) -> CraneOCP:
         x_scale=_state_scale(X_init),
         u_scale=np.full(2, lim.frequency_rate),
         control_rate=ControlRate(),
+        mass=mass,
+        defect_scale=defect_scale,
     )
     method = Collocation(
         N=int(opt.collocation.intervals),
@@ -225,16 +260,55 @@ def build_crane_ocp(problem: Problem) -> CraneOCP:
     return CraneOCP(statement, P, X_init, guess, opt, method)
 
 
-def _final_elastic_torque(problem: Problem, model, p, x0) -> float:
-    """``M_el1 = C1(φ − α)`` in the equilibrium the manoeuvre ends in (cost reference)."""
+_N_END = 17  # length of end_targets()
+
+
+def _relative_positions(x: np.ndarray, c) -> np.ndarray:
+    """``(α − φ, n u − β r, ψ − φ, x)``: what an equilibrium fixes (φ and u are free)."""
+    return np.array([x[0] - x[2], c.n * x[5] - x[1] * c.r, x[3] - x[2], x[4]])
+
+
+def end_targets(problem: Problem, model, p: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """The equilibrium the manoeuvre ends in, solved from the model (Newton on q̈ = 0).
+
+    Returns ``(pos_a[4], dpos/du[4], q̇_end[6], f_end[2], u_a)``: the relative positions
+    (spring deflection, rope stretch, load lag, load radius) at rope length ``u_a`` and
+    their slope with ``u`` (the load swings out a little further on a longer rope), the
+    velocities and the converter references. Start-up: steady motion at the rated
+    frequencies; braking and cycle: rest, held by the references that balance the elastic
+    torques. Two equilibria, at the start and the expected final rope length, give the
+    slope, so the end state is right for whatever rope length the optimiser arrives at.
+    """
     opt = _settings(problem)
-    if opt.kind == "startup":
-        f_n = [problem.motors.slew.f_n, problem.motors.hoist.f_n]
-        end = equilibrium.steady_motion(model, p, x0[5], f_n)
-    else:
-        end = equilibrium.rest(model, p, x0[5])
     c = problem.crane
-    return c.C1 * (end.x[2] - end.x[0])
+    u_a = float(x0[5])
+    if opt.kind == "startup":
+        f_end = np.array([problem.motors.slew.f_n, problem.motors.hoist.f_n])
+        a = equilibrium.steady_motion(model, p, u_a, f_end)
+        u_b = u_a + max(a.lowering_speed * opt.final_time, 1.0)
+        b = equilibrium.steady_motion(model, p, u_b, f_end)
+    else:
+        lowering = opt.target.lowering or 0.0
+        u_b = u_a + max(lowering, 1.0)
+        a, b = equilibrium.rest(model, p, u_a), equilibrium.rest(model, p, u_b)
+        f_end = references_for(problem, b.tau, b.x[6:8])
+    pos_a, pos_b = _relative_positions(a.x, c), _relative_positions(b.x, c)
+    slope = (pos_b - pos_a) / (u_b - u_a)
+    return np.concatenate([pos_a, slope, b.x[6:12], f_end, [u_a]])
+
+
+def _defect_scale(model: CraneModel, p: np.ndarray, X_init: np.ndarray) -> np.ndarray:
+    """Row scale of the implicit defects ``E Ẋ − F``: typical ``|E| s_X`` per row.
+
+    The velocity rows are momenta balances, ``M q̈ = rhs``, whose entries reach ~5e6
+    (the slewing part's inertia); dividing by ``|M(q₀)| s_q̇`` makes them O(1) like the
+    explicit form's rows. ``M`` changes little over a manoeuvre (load radius, rope
+    length), so the initial state's is representative.
+    """
+    scale = _state_scale(X_init)
+    M = np.abs(np.array(model.mass_matrix(X_init[:6], p)))
+    scale[6:12] = M @ scale[6:12]
+    return scale
 
 
 def _state_scale(X_init: np.ndarray) -> np.ndarray:
@@ -251,7 +325,7 @@ def _signals(model: CraneModel, x, ps) -> dict:
     return {name: y[k] for k, name in enumerate(("nu_r", "nu_t", "nu_r_dot", "nu_t_dot"))}
 
 
-def _terminal(problem, opt: Optimal, model, X, w, Ps, named, xdot):
+def _terminal(problem, opt: Optimal, model, X, w, Ps, named, Xdot):
     """Terminal conditions, from the model's own accelerations (its equilibrium).
 
     Fixed final time: the state is *on* the equilibrium manifold — steady motion at the
@@ -267,20 +341,21 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, xdot):
     x, f = X[:12], X[12:N_X]
     n_p = len(model.parameter_names)
     phi_T, u_T = Ps[n_p + N_X], Ps[n_p + N_X + 1]
-    qd, qdd = x[6:], xdot[6:]
-    acc = qdd / ca.DM([0.1, 1.0, 0.01, 0.01, 0.01, 0.1])  # typical accelerations
-    if opt.kind == "startup":
-        core = [
-            acc[[0, 1, 2, 5]],
-            (qd[0] - qd[2]) / 0.01,
-            (qd[1] * named["r"] - named["n"] * qd[5]),
-        ]
-        core += [(f - ca.vertcat(named["f_n1"], named["f_n2"])) / 1.0]
-        pendulum = [acc[[3, 4]], (qd[3] - qd[2]) / 0.01, qd[4] / 0.01]
-    else:
-        core = [acc[[0, 1, 2, 5]], qd[[0, 1, 2, 5]] / ca.DM([0.01, 0.1, 0.01, 0.01])]
-        pendulum = [acc[[3, 4]], qd[[3, 4]] / 0.01]
-        if not math.isnan(opt.target.slew_angle if opt.target.slew_angle is not None else math.nan):
+    end = Ps[n_p + N_X + 3 : n_p + N_X + 3 + _N_END]
+    pos_a, slope, qd_end, f_end, u_a = end[0:4], end[4:8], end[8:14], end[14:16], end[16]
+    qd, qdd = x[6:], Xdot[6:12]
+    u = x[5]
+    pos = ca.vertcat(x[0] - x[2], named["n"] * u - x[1] * named["r"], x[3] - x[2], x[4])
+    # Rows in units of typical deviations: 1 mrad, 1 mm, 1 mrad, 1 cm; 0.01 rad/s, 0.1 rad/s
+    # (drum), 0.01 m/s; 1 Hz. Linear in the state: the conditioning IPOPT needs at the end.
+    dpos = (pos - (pos_a + slope * (u - u_a))) / ca.DM([1e-3, 1e-3, 1e-3, 1e-2])
+    dvel = (qd - qd_end) / ca.DM([0.01, 0.1, 0.01, 0.01, 0.01, 0.01])
+    # While lowering goes on the steady load radius grows: ẋ_end = (dx/du) u̇.
+    dvel[4] = (qd[4] - slope[3] * qd[5]) / 0.01
+    core = [dpos[0:2], dvel[[0, 1, 2, 5]], f - f_end]
+    pendulum = [dpos[2:4], dvel[[3, 4]]]
+    if opt.kind != "startup":
+        if opt.target.slew_angle is not None:
             core.append(x[2] - phi_T)
         if opt.kind == "cycle" and opt.target.lowering is not None:
             core.append(x[5] - u_T)
@@ -288,7 +363,7 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, xdot):
     if not opt.free_final_time:
         rows = ca.vertcat(core, *pendulum)
         zeros = np.zeros(rows.numel())
-        return ca.Function("hf", [X, w, Ps], [rows]), zeros, zeros
+        return ca.Function("hf", [X, w, Ps, Xdot], [rows]), zeros, zeros
     g, z = named["g"], named["z"]
     u = x[5]
     omega_sq = g / u
@@ -299,7 +374,7 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, xdot):
     rows = ca.vertcat(core, amp_sq / opt.residual_sway**2)
     lb = np.concatenate([np.zeros(core.numel()), [-np.inf]])
     ub = np.concatenate([np.zeros(core.numel()), [1.0]])
-    return ca.Function("hf", [X, w, Ps], [rows]), lb, ub
+    return ca.Function("hf", [X, w, Ps, Xdot], [rows]), lb, ub
 
 
 def _check_settings(problem: Problem, opt: Optimal) -> None:

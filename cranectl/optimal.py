@@ -24,6 +24,20 @@ from .problem import Problem
 from .simulate import Simulator, SupplyProgram
 from .trajectory import Trajectory
 
+#: Warm starts for another crane (load mass, rope length): the change moves the active
+#: constraints (the peak torque most), so IPOPT must not start at its final barrier value.
+#: Measured at N = 50 (paper start-up, then m = 2500 / u0 = 22): 19 and 18 iterations with
+#: these settings, against 21-22 cold; with the generic near-converged settings
+#: (mu_init 1e-8) the m = 2500 re-solve ran into the 1000-iteration limit.
+CRANE_WARM_START = {
+    "mu_init": 1e-3,
+    "warm_start_bound_push": 1e-3,
+    "warm_start_bound_frac": 1e-3,
+    "warm_start_slack_bound_push": 1e-3,
+    "warm_start_slack_bound_frac": 1e-3,
+    "warm_start_mult_bound_push": 1e-3,
+}
+
 
 @dataclass(frozen=True)
 class OptimalResult:
@@ -91,7 +105,11 @@ class Optimizer:
         opt = self.crane_ocp.settings
         options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt}
         self.transcription = Transcription(
-            self.crane_ocp.ocp, self.crane_ocp.method, options, verbose=verbose
+            self.crane_ocp.ocp,
+            self.crane_ocp.method,
+            options,
+            verbose=verbose,
+            warm_start_options=CRANE_WARM_START,
         )
         self.build_time_s = time.perf_counter() - start
 

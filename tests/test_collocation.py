@@ -382,3 +382,113 @@ def test_verbose_false_is_silent_and_true_shows_ipopt(capfd: pytest.CaptureFixtu
     Transcription(_tiny_ocp(), Collocation(N=5), verbose=True).solve()
     out = capfd.readouterr().out
     assert "Ipopt" in out and "iter" in out
+
+
+# --------------------------------------------------------------------------- #
+# Implicit (mass-matrix) dynamics, state derivative in path/terminal functions
+# --------------------------------------------------------------------------- #
+def crane_ocp_implicit() -> OCP:
+    """The container crane as E(x) x' = F(x, u) with a state-dependent, non-diagonal E.
+
+    Row 6 is multiplied by the rope length x2 and row 4 is added to it:
+    ``x4' + x2 x6' = (u1 + 17.2656 x3) - (u1 + 27.0756 x3 + 2 x5 x6)``.
+    """
+    explicit = crane_ocp()
+    x = ca.SX.sym("x", 6)
+    u = ca.SX.sym("u", 2)
+    p = ca.SX.sym("p", 0)
+    E = ca.SX.eye(6)
+    E[5, 5] = x[1]
+    E[5, 3] = 1.0
+    F = ca.vertcat(
+        x[3],
+        x[4],
+        x[5],
+        u[0] + 17.2656 * x[2],
+        u[1],
+        (u[0] + 17.2656 * x[2]) - (u[0] + 27.0756 * x[2] + 2 * x[4] * x[5]),
+    )
+    fields = {name: getattr(explicit, name) for name in explicit.__dataclass_fields__}
+    fields.update(
+        dynamics=ca.Function("F", [x, u, p], [F]),
+        mass=ca.Function("E", [x, u, p], [E]),
+        defect_scale=[1, 1, 1, 1, 1, 15.0],  # x2 ~ 15 m multiplies row 6
+    )
+    return OCP(**fields)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_implicit_and_explicit_dynamics_give_the_same_optimum(scheme: str) -> None:
+    method = Collocation(N=30, degree=3, scheme=scheme)
+    explicit = Transcription(crane_ocp(), method, {"tol": 1e-10}, verbose=False)
+    implicit = Transcription(crane_ocp_implicit(), method, {"tol": 1e-10}, verbose=False)
+    a, b = explicit.solve(guess=CRANE_GUESS), implicit.solve(guess=CRANE_GUESS)
+    assert a.success and b.success, (a.message, b.message)
+    # The same discrete equations (E is non-singular), so the same NLP optimum.
+    assert b.cost == pytest.approx(a.cost, rel=1e-8)
+    np.testing.assert_allclose(b.x_grid, a.x_grid, atol=1e-6)
+    np.testing.assert_allclose(b.u, a.u, atol=1e-5)
+
+
+def _acceleration_limited(implicit: bool, with_xdot: bool) -> OCP:
+    """Crane with |x4'| <= 0.8 as a path constraint, written on f or on xdot."""
+    base = crane_ocp_implicit() if implicit else crane_ocp()
+    x, u, p, xd = ca.SX.sym("x", 6), ca.SX.sym("u", 2), ca.SX.sym("p", 0), ca.SX.sym("xd", 6)
+    if with_xdot:
+        path = ca.Function("g", [x, u, p, xd], [xd[3]])
+    else:
+        path = ca.Function("g", [x, u, p], [crane_ocp().dynamics(x, u, p)[3]])
+    fields = {name: getattr(base, name) for name in base.__dataclass_fields__}
+    fields.update(path=path, path_lb=-0.8, path_ub=0.8)
+    return OCP(**fields)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_path_constraint_on_the_state_derivative(scheme: str) -> None:
+    # A path constraint on x4' stated on the dynamics (explicit) and on the xdot input
+    # (implicit: polynomial slope at the nodes, E^-1 F at the interval starts) is the
+    # same constraint at every feasible point, hence the same optimum.
+    method = Collocation(N=20, degree=3, scheme=scheme)
+    ref = Transcription(_acceleration_limited(False, False), method, verbose=False)
+    new = Transcription(_acceleration_limited(True, True), method, verbose=False)
+    a, b = ref.solve(guess=CRANE_GUESS), new.solve(guess=CRANE_GUESS)
+    assert a.success and b.success, (a.message, b.message)
+    assert a.cost > 0.03760  # the limit is active (unlimited: 0.037592, max x4' = 1.03)
+    assert b.cost == pytest.approx(a.cost, rel=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("scheme", "free_time"), [("radau", False), ("legendre", False), ("radau", True)]
+)
+def test_structured_derivatives_equal_casadi_derivatives(scheme: str, free_time: bool) -> None:
+    ocp = _acceleration_limited(True, True)
+    if free_time:
+        T = ca.SX.sym("T")
+        x, p = ca.SX.sym("x", 6), ca.SX.sym("p", 0)
+        fields = {name: getattr(ocp, name) for name in ocp.__dataclass_fields__}
+        fields.update(
+            T=(8.0, 10.0),
+            terminal_cost=ca.Function("phi", [x, p, T], [0.01 * T]),
+            control_rate=col.ControlRate(weight=[1e-3, 1e-3]),
+        )
+        ocp = OCP(**fields)
+    t = Transcription(ocp, Collocation(N=4, degree=3, scheme=scheme), verbose=False)
+    nlp = t._nlp
+    w, p = nlp["x"], nlp["p"]
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", t.n_g)
+    lagrangian = lam_f * nlp["f"] + ca.dot(lam_g, nlp["g"])
+    reference = ca.Function(
+        "reference",
+        [w, p, lam_f, lam_g],
+        [ca.gradient(nlp["f"], w), ca.jacobian(nlp["g"], w), ca.triu(ca.hessian(lagrangian, w)[0])],
+    )
+    rng = np.random.default_rng(1)
+    w0 = t._initial_point(CRANE_GUESS) + 0.1 * rng.standard_normal(t.n_w)
+    l0 = rng.standard_normal(t.n_g)
+    grad, jac, hess = (np.array(ca.densify(v)) for v in reference(w0, [], 0.7, l0))
+    fun = t._derivative_functions
+    np.testing.assert_allclose(np.array(fun["grad_f"](w0, [])[1]).ravel(), grad.ravel(), atol=1e-10)
+    np.testing.assert_allclose(np.array(ca.densify(fun["jac_g"](w0, [])[1])), jac, atol=1e-10)
+    np.testing.assert_allclose(
+        np.array(ca.densify(fun["hess_lag"](w0, [], 0.7, l0))), hess, atol=1e-9
+    )

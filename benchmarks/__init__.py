@@ -1,0 +1,1 @@
+"""Benchmarks of cranectl (``python -m benchmarks``); see benchmarks/README.md."""

@@ -1,0 +1,73 @@
+"""Keep the benchmark machinery from rotting: run it once on tiny cases (no timing asserts)."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # benchmarks/ is a top-level folder, not an installed package
+    sys.path.insert(0, str(ROOT))
+
+from benchmarks import common, optimal_control, peer, simulation  # noqa: E402
+
+
+def _quiet(*_args, **_kw):
+    pass
+
+
+def test_simulation_benchmark_runs_on_a_short_startup():
+    b = simulation.run(t_end=2.0, repeats=1, methods_scipy=("LSODA",), log=_quiet)
+    assert b.t_end == pytest.approx(2.0)
+    assert set(b.methods) == {"idas", "cvodes", "LSODA"}
+    for r in b.methods.values():
+        assert r.rtol is not None, r.note
+        assert r.error <= b.target
+        assert len(r.run) == 1 and r.run[0] > 0
+    assert np.all(np.isfinite(b.ratios))
+    text = simulation.report(b)
+    assert "CasADi IDAS" in text and "scipy LSODA" in text
+
+
+def test_ocp_benchmark_runs_on_a_tiny_grid():
+    b = optimal_control.run(
+        (25,), repeats=1, peer_N=(), warm=True, cold_of_warm_cases=False, log=_quiet
+    )
+    g = b.grids[25]
+    assert len(g.build) == 1 and len(g.cold) == 1, g.failures
+    assert np.isfinite(g.cost)
+    # On this coarse grid a warm re-solve may fail (u0=22 does, IPOPT restoration): the
+    # benchmark records it instead of crashing; every case is either timed or a failure.
+    for key in optimal_control.WARM_CASES:
+        assert key in g.warm or any(f.startswith(f"warm {key}") for f in g.failures)
+    text = optimal_control.report(b)
+    assert "Growth exponent" in text and "Warm re-solves" in text
+
+
+def test_loglog_slope_recovers_a_power_law():
+    n = np.array([25, 50, 100, 200])
+    assert common.loglog_slope(n, 3.0 * n**1.5) == pytest.approx(1.5)
+
+
+def _agree(N: int):
+    pytest.importorskip("rockit", reason="rockit-meco not installed (pip install rockit-meco)")
+    from cranectl.optimal import Optimizer
+
+    problem = optimal_control.problem_for(N)
+    opt = Optimizer(problem, verbose=False)
+    res = opt.solve()
+    rk = peer.solve_with_rockit(problem)
+    assert rk.success
+    o = opt.crane_ocp.ocp
+    dcost, dx, du = optimal_control.compare(res.solution, rk, o.x_scale, o.u_scale)
+    assert dcost < 1e-6
+    assert dx < 1e-4
+    assert du < 1e-4
+
+
+def test_rockit_and_cranectl_optima_agree():
+    # N = 50: on coarser grids the two NLP formulations (rockit: explicit dynamics;
+    # cranectl: mass-matrix form with its own row scaling) can converge to different local
+    # optima (measured: 2.7e-4 apart in cost at N = 25, about 1 % at N <= 16).
+    _agree(50)
