@@ -138,7 +138,6 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
         and it evaluates somewhat cheaper (``rhs`` itself, not ``M⁻¹``, is most of ``f``).
     """
     opt = _settings(problem)
-    _check_settings(problem, opt)
     model = build_model(problem.model)
     p = parameter_vector(problem)
     x0 = initial_state(problem, model, p)
@@ -375,34 +374,6 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, Xdot):
     lb = np.concatenate([np.zeros(core.numel()), [-np.inf]])
     ub = np.concatenate([np.zeros(core.numel()), [1.0]])
     return ca.Function("hf", [X, w, Ps, Xdot], [rows]), lb, ub
-
-
-def _check_settings(problem: Problem, opt: Optimal) -> None:
-    period = pendulum_period(problem)
-    if opt.hold is not None and opt.hold < 2 * period:
-        raise ProblemError(
-            "optimal.hold",
-            f"is {opt.hold:g} s; must cover at least two pendulum periods (2 × {period:.3g} s)",
-        )
-    if opt.kind in ("braking", "cycle") and opt.target.slew_angle is None:
-        raise ProblemError("optimal.target.slew_angle", f"missing (needed for kind '{opt.kind}')")
-    if opt.kind == "cycle" and problem.initial.state == "steady":
-        raise ProblemError("initial.state", "is 'steady'; a rest-to-rest cycle starts at rest")
-    if opt.kind == "braking" and problem.initial.state != "steady":
-        raise ProblemError(
-            "initial.state", f"is {problem.initial.state!r}; braking starts from 'steady'"
-        )
-    if opt.kind == "braking" and problem.model.resistance == "constant":
-        raise ProblemError(
-            "model.resistance",
-            "is 'constant'; a crane braked to rest needs 'smooth_sign' (a constant −M0 would "
-            "keep turning the column backwards at rest)",
-        )
-    if opt.free_final_time and opt.min_final_time >= opt.final_time:
-        raise ProblemError(
-            "optimal.min_final_time",
-            f"is {opt.min_final_time:g} s; must be below final_time = {opt.final_time:g} s",
-        )
 
 
 def reference_profile(problem: Problem, X_init: np.ndarray, t: np.ndarray, T: float) -> np.ndarray:

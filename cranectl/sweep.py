@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from multiprocessing import get_context
@@ -82,7 +83,9 @@ def solve_point(problem_path: str, overrides: Sequence[str], T: float) -> dict:
     """One sweep point (runs in a worker process): optimal and ramp of length ``T``."""
     from .optimal import optimize
 
-    problem = load_problem(problem_path, [*overrides, f"optimal.final_time={T!r}"])
+    with warnings.catch_warnings():  # the parent process has shown the file's warnings
+        warnings.simplefilter("ignore")
+        problem = load_problem(problem_path, [*overrides, f"optimal.final_time={T!r}"])
     point: dict = {"final_time_s": float(T), "fingerprint": fingerprint(problem)}
     try:
         result = optimize(problem, verbose=False)
