@@ -7,7 +7,6 @@ control problem infeasible or not converged, 70 internal error, 130 interrupted.
 from __future__ import annotations
 
 import argparse
-import io
 import sys
 import traceback
 import warnings
@@ -33,17 +32,20 @@ class Outputs:
         if self.folder.exists() and not self.folder.is_dir():
             raise errors.ProblemError("--out", f"{self.folder} exists and is not a folder")
 
+    def bytes(self, name: str, data: bytes) -> None:
+        self.files[name] = data
+
     def text(self, name: str, text: str) -> None:
-        self.files[name] = text.encode("utf-8")
+        self.bytes(name, text.encode("utf-8"))
 
     def json(self, name: str, data: object) -> None:
         self.text(name, json_text(data))
 
     def figures(self, figures: dict) -> None:
+        from .plots import render_png
+
         for name, fig in figures.items():
-            buf = io.BytesIO()
-            fig.savefig(buf, format="png", dpi=150)
-            self.files[f"{name}.png"] = buf.getvalue()
+            self.bytes(f"{name}.png", render_png(fig))
 
     def commit(self) -> list[Path]:
         self._check_folder()
@@ -69,9 +71,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"{problem.name}: {len(tr.t)} samples to t = {tr.t[-1]:g} s with "
         f"{tr.method.upper()} in {tr.stats['wall_time_s'] * 1e3:.0f} ms",
     )
-    for k, v in metrics.items():
-        _say(args, f"  {k:32s} {v if v is None else f'{v:.6g}'}")
-    _say(args, f"wrote {len(written)} files to {args.out}")
+    _say_metrics(args, metrics, written)
     return errors.EXIT_OK
 
 
@@ -90,7 +90,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     out.text("trajectory.csv", result.trajectory.csv_text())
     out.json("metrics.json", result.metrics)
     out.json("solver.json", result.solver_summary())
-    out.files["solution.npz"] = WarmStart.from_result(result.solution).npz_bytes()
+    out.bytes("solution.npz", WarmStart.from_result(result.solution).npz_bytes())
     out.figures(build_figures(result.trajectory, hold_start=result.final_time))
     written = out.commit()
     s = result.solver_summary()
@@ -100,9 +100,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         f"solve {s['solve_time_s']:.2f} s; re-simulation deviation "
         f"{s['max_relative_deviation']:.2e} of the state ranges",
     )
-    for k, v in result.metrics.items():
-        _say(args, f"  {k:32s} {v if v is None else f'{v:.6g}'}")
-    _say(args, f"wrote {len(written)} files to {args.out}")
+    _say_metrics(args, result.metrics, written)
     return errors.EXIT_OK
 
 
@@ -170,6 +168,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     print(markdown_table(simulate(load_problem(args.problem, args.set))), end="")
     return errors.EXIT_OK
+
+
+def _say_metrics(args: argparse.Namespace, metrics: dict, written: list) -> None:
+    for k, v in metrics.items():
+        _say(args, f"  {k:32s} {v if v is None else f'{v:.6g}'}")
+    _say(args, f"wrote {len(written)} files to {args.out}")
 
 
 def _say(args: argparse.Namespace, text: str) -> None:
