@@ -95,7 +95,6 @@ def test_failed_run_leaves_earlier_results_byte_identical(results, overrides, co
     assert_untouched(out, before)
 
 
-@pytest.mark.slow  # the folder is checked when the files are committed, after the plots
 def test_output_path_that_is_a_file_is_bad_input(tmp_path):
     target = tmp_path / "results"
     target.write_bytes(b"not a folder")

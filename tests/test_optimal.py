@@ -79,7 +79,6 @@ def test_braking_ends_at_rest_at_the_target_angle():
     _commandable(problem, tr)
 
 
-@pytest.mark.slow
 def test_cycle_slews_and_lowers_rest_to_rest():
     problem = _problem("slew_cycle", "optimal.collocation.intervals=60")
     res = optimize(problem, verbose=False)
