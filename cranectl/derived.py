@@ -15,7 +15,7 @@ def derived_quantities(problem: Problem) -> dict[str, tuple[float, str, str]]:
     c, u0 = problem.crane, problem.initial.u0
     s, h = problem.motors.slew, problem.motors.hoist
     out: dict[str, tuple[float, str, str]] = {
-        "pendulum_period": (2 * math.pi * math.sqrt(u0 / c.g), "s", "2π √(u0/g)"),
+        "pendulum_period": (problem.pendulum_period, "s", "2π √(u0/g)"),
         "slew_spring_frequency": (
             math.sqrt(c.C1 * (1 / c.I1 + 1 / c.I3)) / (2 * math.pi),
             "Hz",

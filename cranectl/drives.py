@@ -13,8 +13,6 @@ above synchronous speed (Δω < 0) and the torque brakes the drum (regeneration)
 
 from __future__ import annotations
 
-import math
-
 import casadi as ca
 import numpy as np
 
@@ -62,4 +60,4 @@ def motor_dict(motor: Motor) -> dict[str, float]:
 
 def kloss_slip(motor: Motor, s: float) -> float:
     """Direct-on-line Kloss torque at the motor shaft for slip ``s`` (for checks and tables)."""
-    return kloss(s, motor.s_cr, motor.M_cr) if math.isfinite(s) else math.nan
+    return kloss(s, motor.s_cr, motor.M_cr)

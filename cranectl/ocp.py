@@ -27,7 +27,6 @@ peak is least).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
@@ -80,15 +79,10 @@ class CraneOCP:
     method: Collocation
 
 
-def pendulum_period(problem: Problem) -> float:
-    """Small-sway period ``2π √(u0/g)`` [s]."""
-    return 2 * math.pi * math.sqrt(problem.initial.u0 / problem.crane.g)
-
-
 def hold_duration(problem: Problem) -> float:
     """Re-simulated hold after the manoeuvre: the file's value, default 2.5 pendulum periods."""
     opt = _settings(problem)
-    return 2.5 * pendulum_period(problem) if opt.hold is None else opt.hold
+    return 2.5 * problem.pendulum_period if opt.hold is None else opt.hold
 
 
 def _settings(problem: Problem) -> Optimal:
@@ -109,6 +103,12 @@ def initial_references(problem: Problem, model: CraneModel, p: np.ndarray, x0: n
         return np.array([problem.motors.slew.f_n, problem.motors.hoist.f_n])
     y = dict(zip(model.output_names, np.array(model.outputs(x0, [0, 0], p)).ravel(), strict=True))
     return references_for(problem, [-y["M_el1"], -y["M_el2"]], x0[6:8])
+
+
+def initial_X(problem: Problem, model: CraneModel, p: np.ndarray) -> np.ndarray:
+    """Initial state with the converter references, ``X_init = (x0, f1(0), f2(0))``."""
+    x0 = initial_state(problem, model, p)
+    return np.concatenate([x0, initial_references(problem, model, p, x0)])
 
 
 def references_for(problem: Problem, torques, speeds) -> np.ndarray:
@@ -140,8 +140,8 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
     opt = _settings(problem)
     model = build_model(problem.model)
     p = parameter_vector(problem)
-    x0 = initial_state(problem, model, p)
-    X_init = np.concatenate([x0, initial_references(problem, model, p, x0)])
+    X_init = initial_X(problem, model, p)
+    x0 = X_init[:12]
     target = opt.target
     phi_T = 0.0 if target.slew_angle is None else target.slew_angle
     u_T = x0[5] + (0.0 if target.lowering is None else target.lowering)

@@ -239,19 +239,19 @@ def _deviation(sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
     return out
 
 
+#: What the constraint groups of :func:`cranectl.ocp.build_crane_ocp` are, for messages.
+_CONSTRAINT_ROWS = (
+    "path[0,1] slip speed / critical slip speed (slew, hoist), path[2,3] torque rate / "
+    "limit, path[4] (nu / sway limit)^2, path[5] elastic torque / cap, path[6,7] peak "
+    "elastic torque; terminal: distances to the end equilibrium; x_bound[8] column speed, "
+    "x_bound[12,13] converter references"
+)
+
+
 def _failure_message(sol: OCPResult) -> str:
     worst = "; ".join(str(v) for v in sol.violations[:6]) or "no constraint violated"
-    names = _constraint_names()
     return (
         f"the optimal control problem was not solved: IPOPT says {sol.status} after "
         f"{sol.iterations} iterations. Largest violations (units of each constraint): {worst}. "
-        f"Constraint rows: {names}"
-    )
-
-
-def _constraint_names() -> str:
-    return (
-        "path[0,1] slip speed / critical slip speed (slew, hoist), path[2,3] torque rate / "
-        "limit, path[4] (nu / sway limit)^2; terminal: equilibrium conditions at the end; "
-        "x_bound[8] column speed, x_bound[12,13] converter references"
+        f"Constraint rows: {_CONSTRAINT_ROWS}"
     )

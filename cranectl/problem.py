@@ -290,6 +290,11 @@ class Problem:
     description: str = ""
     optimal: Optimal | None = None
 
+    @property
+    def pendulum_period(self) -> float:
+        """Small-sway period of the load at the initial rope length, ``2π √(u0/g)`` [s]."""
+        return 2 * math.pi * math.sqrt(self.initial.u0 / self.crane.g)
+
     def replace(self, **changes: Any) -> Problem:
         """A copy with whole sections replaced (see :func:`with_overrides` for dotted keys)."""
         return dataclasses.replace(self, **changes)
@@ -580,7 +585,7 @@ def _check_steady_possible(p: Problem) -> None:
 
 def _check_optimal(p: Problem, opt: Optimal) -> None:
     """The optimal control section against the rest of the file (no model needed)."""
-    period = 2 * math.pi * math.sqrt(p.initial.u0 / p.crane.g)
+    period = p.pendulum_period
     if opt.hold is not None and opt.hold < 2 * period:
         raise ProblemError(
             "optimal.hold",

@@ -27,7 +27,7 @@ class PaperFigure:
     paper
         The paper's value (SI units).
     measure
-        Computes the same quantity from a trajectory.
+        Computes the same quantity from a trajectory and its metrics.
     rel_tol
         Relative tolerance the test asserts.
     note
@@ -38,7 +38,7 @@ class PaperFigure:
     figure: str
     paper: float
     unit: str
-    measure: Callable[[Trajectory], float]
+    measure: Callable[[Trajectory, dict], float]
     rel_tol: float
     note: str
 
@@ -55,8 +55,8 @@ def _drive_frequency(tr: Trajectory, t_to: float = 5.0) -> float:
     return (len(up) - 1) / (tr.t[up[-1]] - tr.t[up[0]])
 
 
-def _metric(name: str) -> Callable[[Trajectory], float]:
-    return lambda tr: compute_metrics(tr)[name]
+def _metric(name: str) -> Callable[[Trajectory, dict], float]:
+    return lambda tr, m: m[name]
 
 
 def _hoist_rise(tr: Trajectory) -> float:
@@ -70,7 +70,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 2a",
         -0.09,
         "rad/s",
-        lambda tr: float(tr["alpha_dot"].min()),
+        lambda tr, m: float(tr["alpha_dot"].min()),
         0.15,
         "min α̇",
     ),
@@ -79,7 +79,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 2a",
         0.07,
         "rad/s",
-        lambda tr: float(tr["alpha_dot"].max()),
+        lambda tr, m: float(tr["alpha_dot"].max()),
         0.10,
         "max α̇",
     ),
@@ -88,7 +88,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 2a",
         1.4,
         "Hz",
-        _drive_frequency,
+        lambda tr, m: _drive_frequency(tr),
         0.10,
         "upward zero crossings of α̈ in 0-5 s; the linear two-mass value √(C1(1/I1+1/I3))/2π "
         "is 1.54 Hz (cranectl check); during start-up the motor runs on the rising branch of "
@@ -99,7 +99,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 2a",
         15.0,
         "s",
-        lambda tr: _settle(tr, "alpha_dot", "alpha_dot"),
+        lambda tr, m: _settle(tr, "alpha_dot", "alpha_dot"),
         0.10,
         "α̇ within 2 % of steady",
     ),
@@ -108,7 +108,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 2b",
         0.1,
         "s",
-        _hoist_rise,
+        lambda tr, m: _hoist_rise(tr),
         0.15,
         "β̇ reaches 98 % of its steady value",
     ),
@@ -117,7 +117,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 3a",
         1.5,
         "rad/s²",
-        lambda tr: float(np.max(np.abs(tr["alpha_ddot"]))),
+        lambda tr, m: float(np.max(np.abs(tr["alpha_ddot"]))),
         0.10,
         "max abs α̈",
     ),
@@ -126,7 +126,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 3b",
         40.0,
         "rad/s²",
-        lambda tr: float(np.max(tr["beta_ddot"])),
+        lambda tr, m: float(np.max(tr["beta_ddot"])),
         0.10,
         "max β̈ on the 2.5 ms output grid (the peak lasts ~10 ms)",
     ),
@@ -135,7 +135,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 4a",
         13.0,
         "s",
-        lambda tr: _settle(tr, "phi_dot", "phi_dot"),
+        lambda tr, m: _settle(tr, "phi_dot", "phi_dot"),
         0.15,
         "φ̇ within 2 % of steady",
     ),
@@ -144,7 +144,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Discussion",
         0.07,
         "rad/s",
-        lambda tr: float(tr.steady["phi_dot"]),
+        lambda tr, m: float(tr.steady["phi_dot"]),
         0.001,
         "CALIBRATED: M0 is chosen so the model's steady speed is this value",
     ),
@@ -153,7 +153,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Discussion",
         0.022,
         "rad/s²",
-        lambda tr: float(np.max(np.abs(tr["phi_ddot"]))),
+        lambda tr, m: float(np.max(np.abs(tr["phi_ddot"]))),
         0.25,
         "max abs φ̈; NOT reproduced closely: 19 % low. Nothing was tuned to close the gap "
         "(only M0 is calibrated, against the steady speed)",
@@ -181,7 +181,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 7",
         1.2,
         "-",
-        lambda tr: (
+        lambda tr, m: (
             compute_metrics(tr)["peak_elastic_torque_slew_Nm"]
             / compute_metrics(tr)["peak_drive_torque_slew_Nm"]
         ),
@@ -212,7 +212,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Figs. 7-8",
         25.0,
         "s",
-        lambda tr: _settle(tr, "M1", "M1"),
+        lambda tr, m: _settle(tr, "M1", "M1"),
         0.10,
         "M1 within 2 % of steady",
     ),
@@ -221,9 +221,10 @@ FIGURES: tuple[PaperFigure, ...] = (
 
 def reproduction_rows(tr: Trajectory) -> list[dict]:
     """One row per :data:`FIGURES` entry with the measured value and the relative error."""
+    metrics = compute_metrics(tr)
     rows = []
     for fig in FIGURES:
-        value = float(fig.measure(tr))
+        value = float(fig.measure(tr, metrics))
         rows.append(
             {"figure": fig, "value": value, "rel_error": (value - fig.paper) / abs(fig.paper)}
         )

@@ -22,13 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
+from .compare import RAMP, strategy_programs
 from .errors import CraneError, ProblemError
 from .io import atomic_write_text, json_text
 from .metrics import compute_metrics
 from .model import build_model, parameter_vector
-from .ocp import hold_duration, initial_references, reference_profile
+from .ocp import hold_duration, initial_X
 from .problem import Problem, load_problem, problem_to_dict
-from .simulate import Simulator, SupplyProgram, initial_state
+from .simulate import Simulator
 
 #: Metrics kept per point and strategy.
 POINT_METRICS = (
@@ -67,15 +68,12 @@ def simulate_ramp(problem: Problem, T: float) -> dict:
     """Metrics of the linear converter ramp of length ``T`` (then held for the hold phase)."""
     model = build_model(problem.model)
     p = parameter_vector(problem)
-    x0 = initial_state(problem, model, p)
-    X_init = np.concatenate([x0, initial_references(problem, model, p, x0)])
+    X_init = initial_X(problem, model, p)
     dt = problem.simulation.dt
     grid = np.arange(int(np.ceil((T + hold_duration(problem)) / dt)) + 1) * dt
-    f = reference_profile(problem, X_init, grid, T)
+    ramp = strategy_programs(problem, X_init, grid, T)[RAMP]
     s = problem.simulation
-    tr = Simulator(model, grid, "idas", s.rtol, s.atol).run(
-        x0, p, SupplyProgram.from_samples(grid, f)
-    )
+    tr = Simulator(model, grid, "idas", s.rtol, s.atol).run(X_init[:12], p, ramp)
     return compute_metrics(tr, hold_start=T, manoeuvre_end=T)
 
 
@@ -86,7 +84,7 @@ def solve_point(problem_path: str, overrides: Sequence[str], T: float) -> dict:
     with warnings.catch_warnings():  # the parent process has shown the file's warnings
         warnings.simplefilter("ignore")
         problem = load_problem(problem_path, [*overrides, f"optimal.final_time={T!r}"])
-    point: dict = {"final_time_s": float(T), "fingerprint": fingerprint(problem)}
+    point: dict = {"final_time_s": float(T)}
     try:
         result = optimize(problem, verbose=False)
         point["optimal"] = {
