@@ -157,7 +157,10 @@ class OCP:
     path, path_lb, path_ub
         :math:`g(x, u, p) \to` vector with ``path_lb <= g <= path_ub``, enforced at
         every interval start and every collocation point (and, for Gauss-Legendre
-        whose points exclude :math:`\tau = 1`, also at the final time).
+        whose points exclude :math:`\tau = 1`, also at the final time).  With Radau,
+        rows that depend on neither ``u`` nor ``xdot`` are not repeated at the interval
+        starts after the first, where the previous interval's last point already
+        holds them (see ``Transcription._path_start_rows``).
         Defaults: ``path_lb = -inf``, ``path_ub = 0`` (i.e. :math:`g \le 0`).
         ``g(x, u, p, xdot)`` with a fourth input receives the state derivative
         (see *Implicit dynamics* in the module docstring).
@@ -525,13 +528,19 @@ class _RowBuilder:
         ub: FloatArray,
         intervals: ArrayLike,
         scale: FloatArray | None = None,
+        index: ArrayLike | None = None,
     ) -> None:
-        """Add ``block`` (m x ncol), each column with bounds ``lb``/``ub`` (m,)."""
+        """Add ``block`` (m x ncol), each column with bounds ``lb``/``ub`` (m,).
+
+        ``index`` labels the m rows (default ``0..m-1``), e.g. when a block holds a
+        selection of a function's outputs.
+        """
         m, ncol = block.shape
         if m * ncol == 0:
             return
         intervals = np.broadcast_to(np.asarray(intervals), (ncol,))
         scale = np.ones(m) if scale is None else scale
+        index = np.arange(m) if index is None else np.asarray(index, dtype=int)
         self.expr.append(ca.vec(block))
         self.lb.append(np.tile(lb, ncol))
         self.ub.append(np.tile(ub, ncol))
@@ -539,7 +548,7 @@ class _RowBuilder:
         self.labels.append(
             (
                 [group] * (m * ncol),
-                np.tile(np.arange(m), ncol),
+                np.tile(index, ncol),
                 np.repeat(intervals, m),
                 np.tile(scale, ncol),
             )
@@ -704,6 +713,7 @@ class Transcription:
         ocp, meth = self.ocp, self.method
         nx, nu, n_p, N, d = ocp.nx, ocp.nu, ocp.n_p, meth.N, meth.degree
         C, D, B = meth.coefficients()
+        self._start_rows = self._path_start_rows()
         local = self._local_function(C, D, B)
 
         # Decision vector layout (see class docstring).
@@ -741,7 +751,8 @@ class Transcription:
             ng = ocp.path.numel_out(0)
             g_lb = _vector(ocp.path_lb, ng, -np.inf, "path_lb")
             g_ub = _vector(ocp.path_ub, ng, 0.0, "path_ub")
-            rows.add("path", blocks[2], g_lb, g_ub, np.arange(N))
+            start = self._start_rows
+            rows.add("path", blocks[2], g_lb[start], g_ub[start], np.arange(N), index=start)
             rows.add("path", blocks[3], g_lb, g_ub, np.arange(N * d) // d)
         # Rows so far are entries of local_rows, which the structured derivatives
         # differentiate interval by interval; the few rows below are not per interval.
@@ -755,6 +766,14 @@ class Transcription:
             # Legendre points exclude the interval end: the final state gets its own rows.
             extra = extra_f if _takes_xdot(ocp.path) else []
             rest.add("path", ocp.path(x_f, u_f, p, *extra), g_lb, g_ub, N - 1)
+        n_path = ocp.path.numel_out(0) if ocp.path is not None else 0
+        state_only = np.setdiff1d(np.arange(n_path), self._start_rows)
+        if state_only.size:
+            # The rows the interval starts leave out, at t = 0 (see _path_start_rows);
+            # they do not depend on xdot, so any value will do for it.
+            extra = [ca.MX.zeros(nx)] if _takes_xdot(ocp.path) else []
+            g0 = ocp.path(Xg[:, 0] * sx, U[:, 0] * su, p, *extra)[state_only.tolist()]
+            rest.add("path", g0, g_lb[state_only], g_ub[state_only], 0, index=state_only)
         if ocp.initial is not None:
             h0 = ocp.initial(Xg[:, 0] * sx, p)
             rest.add("initial", h0, np.zeros(h0.numel()), np.zeros(h0.numel()), 0)
@@ -877,7 +896,7 @@ class Transcription:
         ocp, N, d = self.ocp, self.method.N, self.method.degree
         nx = ocp.nx
         ng = ocp.path.numel_out(0) if ocp.path is not None else 0
-        ends = np.cumsum([nx * d, nx, ng * d, ng])
+        ends = np.cumsum([nx * d, nx, ng * d, self._start_rows.size])
 
         def reshape(block: Any, m: int, n: int) -> Any:
             if isinstance(block, np.ndarray):
@@ -890,6 +909,28 @@ class Transcription:
             rows[ends[2] : ends[3], :],  # path at the interval start
             reshape(rows[ends[1] : ends[2], :], ng, N * d),  # path at the nodes
         ]
+
+    def _path_start_rows(self) -> NDArray[np.int_]:
+        """Path rows enforced at the interval starts :math:`t_0 .. t_{N-1}`.
+
+        Radau's last point is the interval end, so the state at :math:`t_k` (k >= 1)
+        is the previous interval's last collocation state and every row that depends
+        on the state alone is already enforced there: repeating it would add rows
+        that are active together with their copy, linearly dependent constraints on
+        which IPOPT's multipliers blow up.  Only the rows that see the control or the
+        state derivative (which jump at :math:`t_k`) are repeated; the state-only
+        rows get one more copy at :math:`t_0`.  Gauss-Legendre points exclude both
+        interval ends, so there every row is enforced at every interval start.
+        """
+        path = self.ocp.path
+        if path is None:
+            return np.zeros(0, dtype=int)
+        rows = np.arange(path.numel_out(0))
+        if self.method.scheme == "legendre":
+            return rows
+        inputs = [1, 3] if _takes_xdot(path) else [1]  # u and xdot, not x or p
+        seen = {int(r) for i in inputs for r in path.jac_sparsity(0, i).get_triplet()[0]}
+        return rows[np.isin(rows, sorted(seen))]
 
     def _local_indices(self) -> NDArray[np.int_]:
         """Indices in ``w`` of each interval's variables ``z_k``, as columns ``(nz, N)``.
@@ -963,7 +1004,8 @@ class Transcription:
             # The interval start is no collocation point of this interval: there the
             # derivative (with this interval's control) has to be computed.
             extra = [self._state_derivative()(nodes[0], u, p)] if path_xdot else []
-            parts += [*path_values, ocp.path(nodes[0], u, p, *extra)]
+            g_start = ocp.path(nodes[0], u, p, *extra)[self._start_rows.tolist()]
+            parts += [*path_values, g_start]
         return ca.Function(
             "interval", [z, p], [ca.vertcat(*parts), quad], ["z", "p"], ["rows", "quad"]
         )

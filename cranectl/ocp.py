@@ -8,6 +8,12 @@ references are continuous and piecewise linear, the drive torques are continuous
 Kloss motors can actually produce them. The drive torques are the Kloss torques of those
 references, so an optimal profile is commandable by construction.
 
+The OCP works in the *rope-stretch coordinates* ``Y``: the drum angle β and its rate are
+replaced by the rope's stretch at the drum, ``s = n u − r β``, and its rate (see
+:func:`to_model`). β ≈ n u/r is hundreds of radians while the stretch that carries the
+load is millimetres to centimetres, so in the model's own coordinates the rope force is a
+difference of two large NLP variables, resolved only to their relative precision.
+
 The OCP parameter vector is ``P = (p, X_init, φ_T, u_T)``: the crane's parameters, the
 initial state and the targets. Re-solving for another crane (load mass, rope length) only
 changes ``P``; nothing is rebuilt.
@@ -47,9 +53,9 @@ _FDOT_0 = 1.0  # Hz/s, normalisation of the smoothness weight
 _TORQUE_0 = 1e4  # N m, normalisation of the elastic-torque weight
 _GUESS_RAMP_FRACTION = 0.6
 
-#: Typical magnitudes of X for the NLP's variable scaling.
+#: Typical magnitudes of the OCP state Y (entries 1 and 7: rope stretch [m] and its rate).
 _X_SCALE = np.array(
-    [1.0, 100.0, 1.0, 1.0, 10.0, 10.0, 0.1, 1.0, 0.1, 0.1, 0.1, 0.1, 50.0, 50.0, 1e5]
+    [1.0, 0.01, 1.0, 1.0, 10.0, 10.0, 0.1, 0.01, 0.1, 0.1, 0.1, 0.1, 50.0, 50.0, 1e5]
 )
 
 
@@ -77,6 +83,12 @@ class CraneOCP:
     guess: Guess
     settings: Optimal
     method: Collocation
+
+    rope: tuple[float, float]
+
+    def model_states(self, Y: np.ndarray) -> np.ndarray:
+        """OCP states (rows of ``Y``, rope-stretch coordinates) in model coordinates."""
+        return to_model(Y, self.rope)
 
 
 def hold_duration(problem: Problem) -> float:
@@ -122,6 +134,39 @@ def references_for(problem: Problem, torques, speeds) -> np.ndarray:
     )
 
 
+def rope_of(problem: Problem) -> tuple[float, float]:
+    """``(n, r)`` of the coordinate change: rope falls and drum radius of the built problem."""
+    return float(problem.crane.n), float(problem.crane.r)
+
+
+def to_model(Y, rope: tuple[float, float]):
+    r"""Model coordinates ``X`` from the OCP's rope-stretch coordinates ``Y``.
+
+    .. math:: \beta = (n u - s)/r, \qquad \dot\beta = (n \dot u - \dot s)/r,
+
+    every other entry unchanged. ``Y`` is a numpy vector or has the states as rows, or is
+    a CasADi expression. ``rope = (n, r)`` are numbers fixed when the OCP is built: any
+    constant invertible map is a valid change of variables, so re-solving for a crane
+    with another rope only makes ``s`` a slightly less apt coordinate, and the graph
+    stays free of parameter-dependent factors (a third fewer Hessian operations).
+    """
+    n, r = rope
+    if isinstance(Y, (ca.SX, ca.MX)):
+        beta, beta_dot = (n * Y[5] - Y[1]) / r, (n * Y[11] - Y[7]) / r
+        return ca.vertcat(Y[0], beta, Y[2:7], beta_dot, Y[8:])
+    X = np.array(Y, dtype=float)
+    X[1], X[7] = (n * X[5] - X[1]) / r, (n * X[11] - X[7]) / r
+    return X
+
+
+def from_model(X, rope: tuple[float, float]) -> np.ndarray:
+    """The OCP's rope-stretch coordinates from model coordinates (inverse of :func:`to_model`)."""
+    n, r = rope
+    Y = np.array(X, dtype=float)
+    Y[1], Y[7] = n * Y[5] - r * Y[1], n * Y[11] - r * Y[7]
+    return Y
+
+
 def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
     """State the problem file's optimal control problem on the model's Functions.
 
@@ -150,25 +195,33 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
     P = np.concatenate([p, X_init, [phi_T, u_T, M_ref], end])
 
     n_p = len(p)
-    X = ca.SX.sym("X", N_OCP)
+    Y = ca.SX.sym("X", N_OCP)  # the OCP state, rope-stretch coordinates
     w = ca.SX.sym("w", 2)
     Ps = ca.SX.sym("P", len(P))
     ps, Xi = Ps[:n_p], Ps[n_p : n_p + N_X]
+    rope = rope_of(problem)
+    X = to_model(Y, rope)  # model coordinates, for the model's Functions and the formulas
     x, f = X[:12], X[12:N_X]
     # The state derivative as the path and terminal functions receive it from the
     # transcription (no second evaluation of the dynamics at the same node).
-    Xdot = ca.SX.sym("Xdot", N_OCP)
+    Ydot = ca.SX.sym("Xdot", N_OCP)
+    Xdot = to_model(Ydot, rope)
+    # Ẋ = T Ẏ with T = ∂X/∂Y (constant for given n, r); Ẏ's kinematic rows are Y's rates.
+    T_y = ca.jacobian(X, Y)
     if implicit:
         M, rhs = model.mass_rhs(x, f, ps)
-        E = ca.diagcat(ca.SX.eye(6), M, ca.SX.eye(N_OCP - 12))
+        # M q̈ = rhs with q̈ = T_v ÿ; the kinematic rows stay ẏ_q = y_v (identity).
+        E = ca.diagcat(ca.SX.eye(6), ca.mtimes(M, T_y[6:12, 6:12]), ca.SX.eye(N_OCP - 12))
         dynamics = ca.Function(
-            "F", [X, w, Ps], [ca.vertcat(x[6:], rhs, w, 0)], ["X", "w", "P"], ["F"]
+            "F", [Y, w, Ps], [ca.vertcat(Y[6:12], rhs, w, 0)], ["X", "w", "P"], ["F"]
         )
-        mass = ca.Function("E", [X, w, Ps], [E], ["X", "w", "P"], ["E"])
-        defect_scale = _defect_scale(model, p, X_init)
+        mass = ca.Function("E", [Y, w, Ps], [E], ["X", "w", "P"], ["E"])
+        defect_scale = _defect_scale(model, p, X_init, rope)
     else:
+        qdd = model.f(x, f, ps)[6:]
+        ydd = ca.solve(T_y[6:12, 6:12], qdd)  # T_v is constant: a linear solve of numbers
         dynamics = ca.Function(
-            "F", [X, w, Ps], [ca.vertcat(model.f(x, f, ps), w, 0)], ["X", "w", "P"], ["Xdot"]
+            "F", [Y, w, Ps], [ca.vertcat(Y[6:12], ydd, w, 0)], ["X", "w", "P"], ["Xdot"]
         )
         mass = defect_scale = None
 
@@ -176,33 +229,34 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
     named = {n: ps[k] for k, n in enumerate(model.parameter_names)}
     tau = model.drive_torques(x, f, ps)
     # The drive torques depend on (q̇, f) only: their rate is linear in Ẋ.
-    tau_rate = ca.jtimes(tau, X[:N_X], Xdot[:N_X])
+    tau_rate = ca.jtimes(tau, Y[:N_X], Ydot[:N_X])
     slip = ca.vertcat(
         (named["omega_01"] * f[0] / named["f_n1"] - named["i1"] * x[6]) / named["domega_cr1"],
         (named["omega_02"] * f[1] / named["f_n2"] - named["i2"] * x[7]) / named["domega_cr2"],
     )
     sig = _signals(model, x, ps)
-    M_el1, peak = named["C1"] * (x[2] - x[0]), X[N_X]
+    M_el1, peak = named["C1"] * (x[2] - x[0]), Y[N_X]
     nu_sq = sig["nu_r"] ** 2 + sig["nu_t"] ** 2
     path = ca.Function(
         "g",
-        [X, w, Ps, Xdot],
+        [Y, w, Ps, Ydot],
         [
             ca.vertcat(
                 slip,
                 tau_rate[0] / lim.torque_rate_slew,
                 tau_rate[1] / lim.torque_rate_hoist,
                 nu_sq / lim.sway**2,
-                M_el1 / (lim.elastic_torque_slew or 1.0),
                 (M_el1 - peak) / _TORQUE_0,
                 (-M_el1 - peak) / _TORQUE_0,
+                *([M_el1 / lim.elastic_torque_slew] if lim.elastic_torque_slew else []),
             )
         ],
     )
     k = lim.slip_margin
-    m_el = 1.0 if lim.elastic_torque_slew else np.inf
-    path_lb = np.array([-k, -k, -1.0, -1.0, -np.inf, -m_el, -np.inf, -np.inf])
-    path_ub = np.array([k, k, 1.0, 1.0, 1.0, m_el, 0.0, 0.0])
+    path_lb = np.array([-k, -k, -1.0, -1.0, -np.inf, -np.inf, -np.inf])
+    path_ub = np.array([k, k, 1.0, 1.0, 1.0, 0.0, 0.0])
+    if lim.elastic_torque_slew:  # the optional cap, |M_el1| <= M_cap
+        path_lb, path_ub = np.append(path_lb, -1.0), np.append(path_ub, 1.0)
 
     T_n = opt.final_time
     M_ref = Ps[n_p + N_X + 2]
@@ -212,14 +266,14 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
         + wt.torque * ((M_el1 - M_ref) / _TORQUE_0) ** 2
         + wt.smoothness * ca.sumsqr(w) / _FDOT_0**2
     ) / T_n
-    stage_cost = ca.Function("L", [X, w, Ps], [stage])
+    stage_cost = ca.Function("L", [Y, w, Ps], [stage])
     Tsym = ca.SX.sym("T")
     end_cost = wt.peak_torque * peak / _TORQUE_0
     if opt.free_final_time:
         end_cost += wt.time * Tsym
-    terminal_cost = ca.Function("Phi", [X, Ps, Tsym], [end_cost])
+    terminal_cost = ca.Function("Phi", [Y, Ps, Tsym], [end_cost])
 
-    terminal, t_lb, t_ub = _terminal(problem, opt, model, X, w, Ps, named, Xdot)
+    terminal, t_lb, t_ub = _terminal(opt, model, (Y, X), w, Ps, named, (Ydot, Xdot))
 
     inf = np.inf
     x_lb = np.full(N_OCP, -inf)
@@ -240,11 +294,11 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
         x_ub=x_ub,
         u_lb=np.full(2, -lim.frequency_rate),
         u_ub=np.full(2, lim.frequency_rate),
-        initial=ca.Function("h0", [X, Ps], [X[:N_X] - Xi]),
+        initial=ca.Function("h0", [Y, Ps], [X[:N_X] - Xi]),
         terminal=terminal,
         terminal_lb=t_lb,
         terminal_ub=t_ub,
-        x_scale=_state_scale(X_init),
+        x_scale=_state_scale(X_init, rope),
         u_scale=np.full(2, lim.frequency_rate),
         control_rate=ControlRate(),
         mass=mass,
@@ -256,7 +310,7 @@ def build_crane_ocp(problem: Problem, implicit: bool = True) -> CraneOCP:
         scheme=opt.collocation.scheme,
     )
     guess = ramp_guess(problem, model, p, X_init, method.N)
-    return CraneOCP(statement, P, X_init, guess, opt, method)
+    return CraneOCP(statement, P, X_init, guess, opt, method, rope)
 
 
 _N_END = 17  # length of end_targets()
@@ -296,24 +350,30 @@ def end_targets(problem: Problem, model, p: np.ndarray, x0: np.ndarray) -> np.nd
     return np.concatenate([pos_a, slope, b.x[6:12], f_end, [u_a]])
 
 
-def _defect_scale(model: CraneModel, p: np.ndarray, X_init: np.ndarray) -> np.ndarray:
-    """Row scale of the implicit defects ``E Ẋ − F``: typical ``|E| s_X`` per row.
+def _defect_scale(
+    model: CraneModel, p: np.ndarray, X_init: np.ndarray, rope: tuple[float, float]
+) -> np.ndarray:
+    """Row scale of the implicit defects ``E Ẏ − F``: typical ``|E| s_Y`` per row.
 
-    The velocity rows are momenta balances, ``M q̈ = rhs``, whose entries reach ~5e6
-    (the slewing part's inertia); dividing by ``|M(q₀)| s_q̇`` makes them O(1) like the
-    explicit form's rows. ``M`` changes little over a manoeuvre (load radius, rope
+    The velocity rows are momenta balances, ``M T_v ÿ = rhs``, whose entries reach ~5e6
+    (the slewing part's inertia); dividing by ``|M(q₀) T_v| s_ẏ`` makes them O(1) like
+    the explicit form's rows. ``M`` changes little over a manoeuvre (load radius, rope
     length), so the initial state's is representative.
     """
-    scale = _state_scale(X_init)
-    M = np.abs(np.array(model.mass_matrix(X_init[:6], p)))
-    scale[6:12] = M @ scale[6:12]
+    scale = _state_scale(X_init, rope)
+    n, r = rope
+    T_v = np.eye(6)
+    T_v[1, 1], T_v[1, 5] = -1.0 / r, n / r  # β̇ = (n u̇ − ṡ)/r
+    M = np.array(model.mass_matrix(X_init[:6], p)) @ T_v
+    scale[6:12] = np.abs(M) @ scale[6:12]
     return scale
 
 
-def _state_scale(X_init: np.ndarray) -> np.ndarray:
-    """Variable scaling of the OCP state (typical magnitudes)."""
+def _state_scale(X_init: np.ndarray, rope: tuple[float, float]) -> np.ndarray:
+    """Variable scaling of the OCP state ``Y`` (typical magnitudes)."""
     scale = _X_SCALE.copy()
-    scale[1] = max(scale[1], abs(X_init[1]))  # drum angle ~ n u / r
+    Y_init = from_model(X_init, rope)
+    scale[1] = max(scale[1], abs(Y_init[1]))  # rope stretch, ~ m g / (n C2)
     scale[4] = max(scale[4], abs(X_init[4]))
     scale[5] = max(scale[5], abs(X_init[5]))
     return scale
@@ -324,7 +384,7 @@ def _signals(model: CraneModel, x, ps) -> dict:
     return {name: y[k] for k, name in enumerate(("nu_r", "nu_t", "nu_r_dot", "nu_t_dot"))}
 
 
-def _terminal(problem, opt: Optimal, model, X, w, Ps, named, Xdot):
+def _terminal(opt: Optimal, model, states, w, Ps, named, rates):
     """Terminal conditions, from the model's own accelerations (its equilibrium).
 
     Fixed final time: the state is *on* the equilibrium manifold — steady motion at the
@@ -337,6 +397,7 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, Xdot):
     the sway about the (unknown) steady position estimated from the pendulum's own
     restoring acceleration (Δν ≈ −ν̈/ω²) and rate.
     """
+    (Y, X), (Ydot, Xdot) = states, rates  # OCP and model coordinates of the same state
     x, f = X[:12], X[12:N_X]
     n_p = len(model.parameter_names)
     phi_T, u_T = Ps[n_p + N_X], Ps[n_p + N_X + 1]
@@ -362,7 +423,7 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, Xdot):
     if not opt.free_final_time:
         rows = ca.vertcat(core, *pendulum)
         zeros = np.zeros(rows.numel())
-        return ca.Function("hf", [X, w, Ps, Xdot], [rows]), zeros, zeros
+        return ca.Function("hf", [Y, w, Ps, Ydot], [rows]), zeros, zeros
     g, z = named["g"], named["z"]
     u = x[5]
     omega_sq = g / u
@@ -373,7 +434,7 @@ def _terminal(problem, opt: Optimal, model, X, w, Ps, named, Xdot):
     rows = ca.vertcat(core, amp_sq / opt.residual_sway**2)
     lb = np.concatenate([np.zeros(core.numel()), [-np.inf]])
     ub = np.concatenate([np.zeros(core.numel()), [1.0]])
-    return ca.Function("hf", [X, w, Ps, Xdot], [rows]), lb, ub
+    return ca.Function("hf", [Y, w, Ps, Ydot], [rows]), lb, ub
 
 
 def reference_profile(problem: Problem, X_init: np.ndarray, t: np.ndarray, T: float) -> np.ndarray:
@@ -420,4 +481,5 @@ def ramp_guess(problem: Problem, model, p, X_init, N: int) -> Guess:
         x = np.repeat(X_init[:12, None], N + 1, axis=1)
         peak = problem.motors.slew.torque_limit_axis
     rates = np.diff(f, axis=1) / np.diff(grid)
-    return Guess(x=np.vstack([x, f, np.full((1, N + 1), peak)]), u=rates, T=T)
+    X = np.vstack([x, f, np.full((1, N + 1), peak)])
+    return Guess(x=from_model(X, rope_of(problem)), u=rates, T=T)

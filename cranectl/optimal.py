@@ -147,7 +147,7 @@ class Optimizer:
             metrics=compute_metrics(tr, hold_start=T, manoeuvre_end=T),
             final_time=T,
             solution=sol,
-            deviation=_deviation(sol, tr, T),
+            deviation=_deviation(cocp, sol, tr, T),
             build_time_s=self.build_time_s,
             solve_time_s=sol.solve_time_s,
             resimulation_time_s=resim_time,
@@ -219,7 +219,7 @@ def resimulate(problem: Problem, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajec
     return tr, T
 
 
-def _deviation(sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
+def _deviation(cocp: CraneOCP, sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
     """Per state: max |collocation − re-simulation| at the NLP's nodes / range over [0, T].
 
     Compared at the nodes (grid and collocation points), where the NLP has values; between
@@ -227,7 +227,7 @@ def _deviation(sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
     overdamped mode at a slack-rope start, which both solutions pass through correctly.
     """
     t_nodes = np.concatenate([sol.t_grid, sol.t_colloc])
-    x_nodes = np.hstack([sol.x_grid, sol.x_colloc])
+    x_nodes = cocp.model_states(np.hstack([sol.x_grid, sol.x_colloc]))
     keep = tr.t <= T + 1e-9
     out = {}
     for k, name in enumerate(STATES):
@@ -242,8 +242,8 @@ def _deviation(sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
 #: What the constraint groups of :func:`cranectl.ocp.build_crane_ocp` are, for messages.
 _CONSTRAINT_ROWS = (
     "path[0,1] slip speed / critical slip speed (slew, hoist), path[2,3] torque rate / "
-    "limit, path[4] (nu / sway limit)^2, path[5] elastic torque / cap, path[6,7] peak "
-    "elastic torque; terminal: distances to the end equilibrium; x_bound[8] column speed, "
+    "limit, path[4] (nu / sway limit)^2, path[5,6] peak elastic torque, path[7] elastic "
+    "torque / cap (if set); terminal: distances to the end equilibrium; x_bound[8] column speed, "
     "x_bound[12,13] converter references"
 )
 
