@@ -203,7 +203,8 @@ def report(b: OCPBenchmark) -> str:
                 "repeats",
             ],
             rows,
-            "OCP start-up, degree 3 Radau: build and cold solve (medians)",
+            "OCP start-up, degree 3 Radau: build and cold solve (medians; cranectl's "
+            "default of 2 threads for the interval derivatives, IPOPT/MUMPS on one)",
         )
     ]
     out.append(
@@ -267,7 +268,9 @@ def report(b: OCPBenchmark) -> str:
                 prow,
                 "Peer, same problem, cold (goal: cranectl ≥ 2× faster to a solution); "
                 "rockit DirectCollocation(M=1, degree=3, radau), "
-                + next(iter(b.peers.values())).variant,
+                + next(iter(b.peers.values())).variant
+                + "; both with the same IPOPT options (MUMPS with AMD ordering); rockit's "
+                "functions on one thread, cranectl's interval derivatives on 2",
             )
         )
     if b.peer_note:

@@ -18,7 +18,8 @@ What is the same
       weights ``B_j``) plus the terminal cost; ``P`` is an NLP parameter in both;
     * the same starting point: states interpolated linearly from the guess on the grid
       (a linear interpolant of ``ocp.t``), controls per interval;
-    * the same IPOPT options (``tol 1e-8``, ``max_iter 1000``, silent).
+    * the same IPOPT options (cranectl's ``DEFAULT_IPOPT_OPTIONS``: ``mu_init 1e-3``,
+      MUMPS with AMD ordering; ``tol 1e-8``, ``max_iter 1000``, silent).
 
 What differs
     * simple bounds: cranectl passes the state and control bounds to IPOPT as variable
@@ -36,6 +37,10 @@ What differs
       path and terminal Functions' ``Ẋ`` input receives ``model.f`` everywhere in rockit,
       the collocation polynomial's slope at the collocation points in cranectl (equal at
       any feasible point).
+    * path rows: rockit enforces every path row at every interval start; cranectl's
+      Radau transcription repeats there only the rows that depend on the control or
+      ``Ẋ`` (the others hold already at the previous interval's last point, the same
+      state). Same feasible set, rockit has about 5 more rows per interval.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from cranectl.collocation import DEFAULT_IPOPT_OPTIONS
 from cranectl.ocp import CraneOCP, build_crane_ocp
 from cranectl.problem import Problem
 
@@ -136,7 +142,7 @@ def solve_with_rockit(
     ocp.set_initial(X, interp(ocp.t))
     ocp.set_initial(w, np.asarray(guess.u, float))
 
-    options = {"max_iter": 1000, "tol": 1e-8, **cocp.settings.ipopt}
+    options = {**DEFAULT_IPOPT_OPTIONS, "max_iter": 1000, "tol": 1e-8, **cocp.settings.ipopt}
     options.update({"print_level": 0, "sb": "yes"})
     solver_opts = {"ipopt": options, "print_time": False, "record_time": True, "expand": expand}
     if simple_bounds:

@@ -480,7 +480,15 @@ _JIT_OPTIONS: dict[str, Any] = {
 #: Measured on the crane start-up (N = 100, radau 3): mu_init = 0.1 stalls at an
 #: acceptable point of cost 8.35 (41 iterations), 1e-3 converges to 8.1982
 #: (Solve_Succeeded, 36 iterations); at N = 10 0.1 ends infeasible, 1e-3 acceptable.
-DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3}
+#:
+#: MUMPS orders the KKT matrix by approximate minimum degree (``mumps_pivot_order``
+#: 0) instead of letting it choose (7): the collocation KKT matrix is banded, block
+#: by block, and AMD keeps its factorisation accurate and cheap.  Measured on the
+#: crane start-up at N = 25, 50, 100, 200 times four cranes (16 cold solves): 308
+#: iterations in all, 16-22 each, against 880 with MUMPS's choice, where single
+#: solves took 60-240 iterations (steps too inexact for the line search), and
+#: 40 against 76 ms per iteration spent inside IPOPT at N = 100.
+DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3, "mumps_pivot_order": 0}
 
 #: IPOPT options used on top of the user's for warm starts.  The earlier point and
 #: its multipliers are taken as they are (tiny pushes into the interior), and the

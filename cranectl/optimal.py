@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -26,16 +27,16 @@ from .trajectory import Trajectory
 
 #: Warm starts for another crane (load mass, rope length): the change moves the active
 #: constraints (the peak torque most), so IPOPT must not start at its final barrier value.
-#: Measured at N = 50 (paper start-up, then m = 2500 / u0 = 22): 19 and 18 iterations with
-#: these settings, against 21-22 cold; with the generic near-converged settings
-#: (mu_init 1e-8) the m = 2500 re-solve ran into the 1000-iteration limit.
+#: Measured at N = 100 (paper start-up, then m = 2500 / u0 = 22, AMD ordering): 15 and 18
+#: iterations with these settings, 19 and 20 with 1e-3, 16 and 22 with 1e-5, 25 and 37 with
+#: the generic near-converged WARM_START_OPTIONS (mu_init 1e-8), against 21 and 22 cold.
 CRANE_WARM_START = {
-    "mu_init": 1e-3,
-    "warm_start_bound_push": 1e-3,
-    "warm_start_bound_frac": 1e-3,
-    "warm_start_slack_bound_push": 1e-3,
-    "warm_start_slack_bound_frac": 1e-3,
-    "warm_start_mult_bound_push": 1e-3,
+    "mu_init": 1e-4,
+    "warm_start_bound_push": 1e-4,
+    "warm_start_bound_frac": 1e-4,
+    "warm_start_slack_bound_push": 1e-4,
+    "warm_start_slack_bound_frac": 1e-4,
+    "warm_start_mult_bound_push": 1e-4,
 }
 
 
@@ -96,9 +97,13 @@ class Optimizer:
         A problem with an ``optimal:`` section.
     verbose
         Show IPOPT's progress (iteration, objective, infeasibility).
+    threads
+        Threads that evaluate the collocation intervals' derivatives (``Function.map``
+        with ``"thread"``); default: the CPUs this process may use, at most 2 (measured
+        at N = 100 on 2 cores: Hessian 69 → 42 ms, Jacobian 28 → 22 ms per call).
     """
 
-    def __init__(self, problem: Problem, verbose: bool = True):
+    def __init__(self, problem: Problem, verbose: bool = True, threads: int | None = None):
         start = time.perf_counter()
         self.problem = problem
         self.crane_ocp: CraneOCP = build_crane_ocp(problem)
@@ -110,6 +115,7 @@ class Optimizer:
             options,
             verbose=verbose,
             warm_start_options=CRANE_WARM_START,
+            parallel=threads if threads is not None else min(2, len(os.sched_getaffinity(0))),
         )
         self.build_time_s = time.perf_counter() - start
 
