@@ -11,7 +11,7 @@ import argparse
 import sys
 import time
 
-from . import optimal_control, simulation
+from . import compiled, optimal_control, simulation
 from .common import machine
 
 
@@ -53,6 +53,9 @@ def main(argv=None) -> int:
             log=log,
         )
         out.append(optimal_control.report(b))
+        print(out[-1] + "\n", flush=True)
+        c = compiled.run(Ns, repeats=reps, log=log)
+        out.append(compiled.report(c))
         print(out[-1] + "\n", flush=True)
     print(f"total wall time {time.perf_counter() - start:.0f} s")
     return 0

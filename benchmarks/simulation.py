@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from cranectl.compiled import JIT_OPTIONS
 from cranectl.model import build_model, parameter_vector
 from cranectl.simulate import Simulator, SupplyProgram, initial_state, output_grid
 
@@ -59,16 +60,18 @@ class SimulationBenchmark:
     methods: dict[str, MethodResult]
     ratios: list[list[float]]  # per repeat: best scipy run / each CasADi run (same round)
     diagnostics: dict = field(default_factory=dict)
+    compiled: dict = field(default_factory=dict)  # see _compiled_rounds
 
 
 class _ScipyRhs:
     """``rhs(t, x)`` and ``jac(t, x)`` for solve_ivp, calling CasADi Functions by buffer."""
 
-    def __init__(self, model, p: np.ndarray, f_supply: np.ndarray):
+    def __init__(self, model, p: np.ndarray, f_supply: np.ndarray, compile: bool = False):
         x = ca.SX.sym("x", 12)
         e = model.f(x, f_supply, p)
-        self.rhs_fun = ca.Function("rhs", [x], [e])
-        self.jac_fun = ca.Function("rhs_jac", [x], [ca.densify(ca.jacobian(e, x))])
+        opts = JIT_OPTIONS if compile else {}
+        self.rhs_fun = ca.Function("rhs", [x], [e], opts)
+        self.jac_fun = ca.Function("rhs_jac", [x], [ca.densify(ca.jacobian(e, x))], opts)
         self._x = np.zeros(12)
         self._f = np.zeros(12)
         self._xj = np.zeros(12)
@@ -111,6 +114,7 @@ def run(
     repeats: int = 3,
     methods_scipy: tuple[str, ...] = SCIPY_METHODS,
     diagnostics: bool = True,
+    compiled: bool = True,
     log=print,
 ) -> SimulationBenchmark:
     from scipy.integrate import solve_ivp
@@ -220,7 +224,44 @@ def run(
                 extra["plain_method"] = fast
         best_scipy = min((round_runs[m] for m in methods_scipy if m in round_runs), default=np.nan)
         ratios.append([best_scipy / round_runs.get(m, np.nan) for m in CASADI_METHODS])
-    return SimulationBenchmark(T, grid.size, target, ref_spread, results, ratios, extra)
+    bench = SimulationBenchmark(T, grid.size, target, ref_spread, results, ratios, extra)
+    if compiled:
+        bench.compiled = _compiled_rounds(model, p, x0, grid, supply, results, ref, repeats, log)
+    return bench
+
+
+def _compiled_rounds(model, p, x0, grid, supply, results, ref, repeats, log) -> dict:
+    """IDAS and LSODA with JIT-compiled functions, side by side, at the rtols found above."""
+    from scipy.integrate import solve_ivp
+
+    idas, lsoda = results.get("idas"), results.get("LSODA")
+    if idas is None or lsoda is None or idas.rtol is None or lsoda.rtol is None:
+        return {}
+    log("simulation: JIT-compiled right-hand sides ...")
+    out: dict = {"idas": [], "lsoda": [], "ratio": []}
+    start = time.perf_counter()
+    sim = Simulator(model, grid, "idas", idas.rtol, idas.rtol * ATOL_FACTOR, compile=True)
+    sim.run(x0, p, supply)  # CasADi compiles on the first call
+    out["idas_build"] = time.perf_counter() - start
+    start = time.perf_counter()
+    fns = _ScipyRhs(model, p, supply.f0, compile=True)
+    fns.rhs(0.0, x0), fns.jac(0.0, x0)
+    out["scipy_build"] = time.perf_counter() - start
+    T = float(grid[-1])
+    for _ in range(repeats):
+        tr = sim.run(x0, p, supply)
+        out["idas"].append(float(tr.stats["wall_time_s"]))
+        X = np.vstack([tr[name] for name in model.state_names])
+        out["idas_error"] = _error(X, ref)
+        start = time.perf_counter()
+        sol = solve_ivp(
+            fns.rhs, (0.0, T), x0, method="LSODA", t_eval=grid, rtol=lsoda.rtol,
+            atol=lsoda.rtol * ATOL_FACTOR, jac=fns.jac,
+        )  # fmt: skip
+        out["lsoda"].append(time.perf_counter() - start)
+        out["lsoda_error"] = _error(sol.y, ref)
+        out["ratio"].append(out["lsoda"][-1] / out["idas"][-1])
+    return out
 
 
 def report(b: SimulationBenchmark) -> str:
@@ -293,7 +334,32 @@ def report(b: SimulationBenchmark) -> str:
             f"instead of ~3 µs by buffer): {fmt_time(median(d['plain_call']))} (median) "
             f"against {fmt_time(median(b.methods[m].run))}"
         )
-    return t1 + "\n\n" + t2 + ("\n\n" + ".\n".join(notes) + "." if notes else "")
+    text = t1 + "\n\n" + t2 + ("\n\n" + ".\n".join(notes) + "." if notes else "")
+    c = b.compiled
+    if c:
+        text += "\n\n" + table(
+            ["contender", "build incl. compile", "integrate (median)", "min–max", "error"],
+            [
+                [
+                    f"CasADi IDAS, rtol {b.methods['idas'].rtol:g}",
+                    fmt_time(c["idas_build"]),
+                    fmt_time(median(c["idas"])),
+                    spread(c["idas"]),
+                    f"{c['idas_error']:.1e}",
+                ],
+                [
+                    f"scipy LSODA, rtol {b.methods['LSODA'].rtol:g}",
+                    fmt_time(c["scipy_build"]),
+                    fmt_time(median(c["lsoda"])),
+                    spread(c["lsoda"]),
+                    f"{c['lsoda_error']:.1e}",
+                ],
+            ],
+            "The same with JIT-compiled functions (CasADi `jit`, gcc -O1) on both sides: "
+            f"LSODA / IDAS {fmt_ratio(median(c['ratio']))} "
+            f"({fmt_ratio(min(c['ratio']))}–{fmt_ratio(max(c['ratio']))}, same rounds)",
+        )
+    return text
 
 
 def _best_scipy(b: SimulationBenchmark) -> str:

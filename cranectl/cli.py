@@ -52,6 +52,12 @@ class Outputs:
         return [atomic_write_bytes(self.folder / n, data) for n, data in self.files.items()]
 
 
+COMPILE_HELP = (
+    "compile the NLP's derivatives to C (needs a C compiler; the first run for a model and "
+    "grid compiles for ~25 s, later runs load the cached library: ~2x faster solves)"
+)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .metrics import compute_metrics
     from .plots import build_figures
@@ -84,7 +90,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     out = Outputs(args.out)
     warm = WarmStart.load(args.warm_start) if args.warm_start else None
     _say(args, f"{problem.name}: building the optimal control problem ...")
-    optimizer = Optimizer(problem, verbose=not args.quiet)
+    optimizer = Optimizer(problem, verbose=not args.quiet, compile=args.compile)
     result = optimizer.solve(warm_start=warm)
     out.text("controls.csv", controls_csv(result))
     out.text("trajectory.csv", result.trajectory.csv_text())
@@ -113,7 +119,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem, args.set)
     out = Outputs(args.out)
     _say(args, f"{problem.name}: solving the optimal control problem ...")
-    comp = compare(problem, verbose=args.progress)
+    comp = compare(problem, verbose=args.progress, compile=args.compile)
     out.figures(build_figures(comp.trajectories, hold_start=comp.final_time))
     pngs = {n: data for n, data in out.files.items() if n.endswith(".png")}
     out.json("comparison.json", comparison_json(problem, comp))
@@ -217,6 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="solution.npz of an earlier run on the same grid",
     )
     opt.add_argument("--quiet", action="store_true", help="no solver progress, no summary")
+    opt.add_argument("--compile", action="store_true", help=COMPILE_HELP)
     opt.set_defaults(run=_cmd_optimize)
 
     cmp_ = sub.add_parser("compare", help="direct-on-line vs linear ramp vs optimal: report")
@@ -224,6 +231,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--out", required=True, type=Path, help="output folder")
     cmp_.add_argument("--progress", action="store_true", help="show IPOPT's iterations")
     cmp_.add_argument("--quiet", action="store_true", help="print nothing on success")
+    cmp_.add_argument("--compile", action="store_true", help=COMPILE_HELP)
     cmp_.set_defaults(run=_cmd_compare)
 
     swp = sub.add_parser("sweep", help="optimal vs ramp over a range of start-up times")

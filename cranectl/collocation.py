@@ -82,6 +82,8 @@ only if :math:`E` is :math:`O(1)`).
 
 from __future__ import annotations
 
+import functools
+import inspect
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -90,6 +92,8 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .compiled import compiled
 
 __all__ = [
     "OCP",
@@ -466,14 +470,6 @@ class OCPResult:
 # --------------------------------------------------------------------------- #
 # Transcription
 # --------------------------------------------------------------------------- #
-#: Function options of the per-interval derivative Functions with ``compile=True``:
-#: C code generated and compiled once (by CasADi's JIT with the system compiler).
-_JIT_OPTIONS: dict[str, Any] = {
-    "jit": True,
-    "compiler": "shell",
-    "jit_options": {"flags": ["-O1"], "verbose": False},
-}
-
 #: IPOPT defaults under the user's options.  A smaller initial barrier parameter
 #: than IPOPT's 0.1: the guess of a collocation NLP (a simulation, an interpolation)
 #: is usually near-feasible, and a large mu first pushes it far into the interior.
@@ -618,6 +614,15 @@ class Transcription:
     violation_tol
         Absolute tolerance (physical units) above which a constraint is reported
         in :attr:`OCPResult.violations`.
+    derivatives
+        ``"structured"``: gradient, Jacobian and Hessian assembled interval by
+        interval (see :meth:`_structured_derivatives`); ``"casadi"``: CasADi's own.
+    parallel
+        Threads that evaluate the mapped interval derivatives.
+    compile
+        Compile the interval derivatives to C (:mod:`cranectl.compiled`): the first
+        build for a model compiles (tens of seconds), later builds load the cached
+        library. Only with ``derivatives="structured"``.
 
     Attributes
     ----------
@@ -625,6 +630,8 @@ class Transcription:
         The cold-start ``nlpsol`` (built in the constructor).
     build_time_s
         Time to build the NLP and the cold-start solver.
+    compiled_from_cache
+        With ``compile``: whether the compiled library came from the cache.
     warm_build_time_s
         Time to build the warm-start solver (built on the first warm start,
         since IPOPT options are fixed per nlpsol instance); 0 until then.
@@ -652,7 +659,8 @@ class Transcription:
         if parallel < 1:
             raise ValueError("parallel must be >= 1")
         self._parallel = int(parallel)
-        self._local_options = _JIT_OPTIONS if compile else {}
+        self._compile = bool(compile)
+        self.compiled_from_cache: bool | None = None
         self._nlp_function_options: dict[str, Any] = {}
         self._ipopt = self._ipopt_options(ipopt_options, verbose)
         self._warm_ipopt = {**self._ipopt, **WARM_START_OPTIONS, **_strip(warm_start_options)}
@@ -836,15 +844,15 @@ class Transcription:
         row_of[self._local_row_order] = np.arange(n_local)
         row_of = row_of.reshape(n_rows, N, order="F")
 
-        sym = ca.SX if local.is_a("SXFunction") else ca.MX
-        z, pl = sym.sym("z", local.numel_in(0)), sym.sym("p", local.numel_in(1))
-        lam_f, lam = sym.sym("lam_f"), sym.sym("lam", n_rows)
-        rows_l, quad_l = local(z, pl)
-        hess_l = ca.hessian(lam_f * quad_l + ca.dot(lam, rows_l), z)[0]
-        opts = self._local_options
-        grad_fun = ca.Function("interval_grad", [z, pl], [ca.gradient(quad_l, z)], opts)
-        jac_fun = ca.Function("interval_jac", [z, pl], [ca.jacobian(rows_l, z)], opts)
-        hess_fun = ca.Function("interval_hess", [z, pl, lam_f, lam], [hess_l], opts)
+        if self._compile:
+            # The derivatives are determined by the interval Function and this recipe.
+            key = local.serialize() + inspect.getsource(_interval_derivatives)
+            names = ["interval_grad", "interval_jac", "interval_hess"]
+            build = functools.partial(_interval_derivatives, local)
+            functions, self.compiled_from_cache = compiled("collocation", key, build, names)
+            grad_fun, jac_fun, hess_fun = functions
+        else:
+            grad_fun, jac_fun, hess_fun = _interval_derivatives(local)
 
         Z = ca.reshape(w[zi.ravel(order="F").tolist()], *zi.shape)
         lam_f_nlp = ca.MX.sym("lam_f")
@@ -1216,6 +1224,25 @@ class Transcription:
             lam_g=np.asarray(sol["lam_g"], dtype=float).ravel(),
             p=p,
         )
+
+
+def _interval_derivatives(local: ca.Function) -> list[ca.Function]:
+    r"""Gradient of the quadrature, Jacobian of the rows and Hessian of the Lagrangian.
+
+    For one interval ``(z, p) -> (rows, quad)``:
+    :math:`\nabla_z q`, :math:`\partial r / \partial z` and
+    :math:`\nabla_z^2 (\lambda_f q + \lambda^\top r)`, formed symbolically.
+    """
+    sym = ca.SX if local.is_a("SXFunction") else ca.MX
+    z, p = sym.sym("z", local.numel_in(0)), sym.sym("p", local.numel_in(1))
+    lam_f, lam = sym.sym("lam_f"), sym.sym("lam", local.numel_out(0))
+    rows, quad = local(z, p)
+    hess = ca.hessian(lam_f * quad + ca.dot(lam, rows), z)[0]
+    return [
+        ca.Function("interval_grad", [z, p], [ca.gradient(quad, z)]),
+        ca.Function("interval_jac", [z, p], [ca.jacobian(rows, z)]),
+        ca.Function("interval_hess", [z, p, lam_f, lam], [hess]),
+    ]
 
 
 def _assemble(

@@ -81,8 +81,11 @@ def strategy_programs(
     return {DOL: dol, RAMP: SupplyProgram.from_samples(grid, ramp)}
 
 
-def compare(problem: Problem, verbose: bool = False) -> Comparison:
+def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> Comparison:
     """Solve the problem's OCP and simulate the three strategies on one grid.
+
+    ``verbose`` shows IPOPT's progress; ``compile`` compiles the NLP's derivatives (see
+    :class:`cranectl.optimal.Optimizer`).
 
     Raises
     ------
@@ -100,7 +103,7 @@ def compare(problem: Problem, verbose: bool = False) -> Comparison:
             "is 'cycle'; compare covers 'startup' and 'braking' (a rest-to-rest cycle has no "
             "direct-on-line or single-ramp counterpart): use cranectl optimize",
         )
-    optimizer = Optimizer(problem, verbose=verbose)
+    optimizer = Optimizer(problem, verbose=verbose, compile=compile)
     opt = optimizer.solve()
     tr_opt = opt.trajectory
     T = opt.final_time

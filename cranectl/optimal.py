@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .collocation import OCPResult, Transcription
+from .compiled import CompileError
 from .errors import OCPError, ProblemError
 from .metrics import compute_metrics
 from .model import STATES, build_model
@@ -101,22 +102,41 @@ class Optimizer:
         Threads that evaluate the collocation intervals' derivatives (``Function.map``
         with ``"thread"``); default: the CPUs this process may use, at most 2 (measured
         at N = 100 on 2 cores: Hessian 69 → 42 ms, Jacobian 28 → 22 ms per call).
+    compile
+        Compile the interval derivatives to C, cached on disk (:mod:`cranectl.compiled`):
+        the first build for a model and grid compiles (~25 s), later builds load the
+        library (measured at N = 100: Hessian 4 ms, Jacobian 5 ms per call).
+
+    Raises
+    ------
+    ProblemError
+        With ``compile``, if no C compiler is found or it fails (key ``--compile``).
     """
 
-    def __init__(self, problem: Problem, verbose: bool = True, threads: int | None = None):
+    def __init__(
+        self,
+        problem: Problem,
+        verbose: bool = True,
+        threads: int | None = None,
+        compile: bool = False,
+    ):
         start = time.perf_counter()
         self.problem = problem
         self.crane_ocp: CraneOCP = build_crane_ocp(problem)
         opt = self.crane_ocp.settings
         options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt}
-        self.transcription = Transcription(
-            self.crane_ocp.ocp,
-            self.crane_ocp.method,
-            options,
-            verbose=verbose,
-            warm_start_options=CRANE_WARM_START,
-            parallel=threads if threads is not None else min(2, len(os.sched_getaffinity(0))),
-        )
+        try:
+            self.transcription = Transcription(
+                self.crane_ocp.ocp,
+                self.crane_ocp.method,
+                options,
+                verbose=verbose,
+                warm_start_options=CRANE_WARM_START,
+                parallel=threads if threads is not None else min(2, len(os.sched_getaffinity(0))),
+                compile=compile,
+            )
+        except CompileError as exc:
+            raise ProblemError("--compile", str(exc)) from None
         self.build_time_s = time.perf_counter() - start
 
     def solve(

@@ -1,5 +1,6 @@
 """Keep the benchmark machinery from rotting: run it once on tiny cases (no timing asserts)."""
 
+import os
 import sys
 from pathlib import Path
 
@@ -10,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # benchmarks/ is a top-level folder, not an installed package
     sys.path.insert(0, str(ROOT))
 
-from benchmarks import common, optimal_control, peer, simulation  # noqa: E402
+from benchmarks import common, compiled, optimal_control, peer, simulation  # noqa: E402
 
 
 def _quiet(*_args, **_kw):
@@ -43,6 +44,19 @@ def test_ocp_benchmark_runs_on_a_tiny_grid():
         assert key in g.warm or any(f.startswith(f"warm {key}") for f in g.failures)
     text = optimal_control.report(b)
     assert "Growth exponent" in text and "Warm re-solves" in text
+
+
+@pytest.mark.slow
+def test_compiled_benchmark_runs_on_a_tiny_grid(tmp_path, monkeypatch):
+    # One compile of the crane's interval derivatives (~25 s), into a temporary cache.
+    monkeypatch.setenv("CRANECTL_CACHE", str(tmp_path / "mine"))
+    results = compiled.run((25,), repeats=1, log=_quiet)
+    r = results[25]
+    assert len(r.cold) == 1 and len(r.ratios) == 1, r.failures
+    assert r.first_build > r.build[0]  # the first build compiled, the second loaded
+    assert not (tmp_path / "mine").exists()  # the benchmark compiled into its own cache
+    assert os.environ["CRANECTL_CACHE"] == str(tmp_path / "mine")  # and restored the setting
+    assert "break-even" in compiled.report(results)
 
 
 def test_loglog_slope_recovers_a_power_law():

@@ -492,3 +492,28 @@ def test_structured_derivatives_equal_casadi_derivatives(scheme: str, free_time:
     np.testing.assert_allclose(
         np.array(ca.densify(fun["hess_lag"](w0, [], 0.7, l0))), hess, atol=1e-9
     )
+
+
+@pytest.mark.parametrize(("scheme", "starts"), [("radau", 1), ("legendre", 20)])
+def test_state_only_path_rows_are_not_repeated_at_radau_interval_starts(
+    scheme: str, starts: int
+) -> None:
+    # Radau's last point is the next interval's start: a row on the state alone is held
+    # there already, so it is enforced once more only at t = 0; a row on u is enforced at
+    # every interval start too (u jumps there).
+    base = crane_ocp()
+    x, u, p = ca.SX.sym("x", 6), ca.SX.sym("u", 2), ca.SX.sym("p", 0)
+    path = ca.Function("g", [x, u, p], [ca.vertcat(x[0], x[3] + u[0])])
+    fields = {name: getattr(base, name) for name in base.__dataclass_fields__}
+    fields.update(path=path, path_lb=[-1.0, -5.0], path_ub=[10.0, 5.0])
+    N, d = 20, 3
+    t = Transcription(OCP(**fields), Collocation(N=N, degree=d, scheme=scheme), verbose=False)
+    rows = t._g_rows
+    on_state = np.sum((rows.group == "path") & (rows.index == 0))
+    on_control = np.sum((rows.group == "path") & (rows.index == 1))
+    extra_final = 1 if scheme == "legendre" else 0
+    assert on_state == N * d + starts + extra_final
+    assert on_control == N * d + N + extra_final
+    result = t.solve(guess=CRANE_GUESS)
+    assert result.success, result.message
+    assert np.max(result.x_grid[0]) <= 10.0 + 1e-7  # held at every grid point

@@ -1,0 +1,105 @@
+"""CasADi Functions compiled to C once per machine, cached on disk by their code.
+
+The collocation NLP's per-interval derivatives are the same Functions for every crane
+(the crane's numbers enter as parameters), so their C code is the same too. It is
+compiled once into a shared library named by the SHA-256 of the code, the compiler and
+its flags, and later builds load that library instead of compiling again. The library is
+written to a temporary name and renamed into place, so a crash or a parallel process
+never leaves a half-written library under the final name.
+
+Cache directory: ``$CRANECTL_CACHE``, else ``$XDG_CACHE_HOME/cranectl``, else
+``~/.cache/cranectl``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import casadi as ca
+
+#: Compiler flags: -O1 is 4x faster than CasADi's virtual machine on the crane's
+#: Hessian; -O2 compiles 1.6x longer and ran slower (measured on the interval Hessian).
+FLAGS = ("-O1", "-fPIC", "-shared")
+
+
+#: Function options for CasADi's own just-in-time compilation (no disk cache: it
+#: compiles on every construction), for small Functions such as an integrator's
+#: right-hand side, where compiling takes ~2 s.
+JIT_OPTIONS = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
+
+
+class CompileError(RuntimeError):
+    """No C compiler, or it failed on the generated code."""
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are kept (see the module docstring)."""
+    if os.environ.get("CRANECTL_CACHE"):
+        return Path(os.environ["CRANECTL_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "cranectl"
+
+
+def compiler() -> str:
+    """The C compiler: ``$CC``, else ``cc``/``gcc``/``clang`` on the PATH."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if name and shutil.which(name):
+            return name
+    raise CompileError("no C compiler found (set CC, or install gcc): cannot compile")
+
+
+def compiled(
+    name: str, key: str, build: Callable[[], list[ca.Function]], names: Sequence[str]
+) -> tuple[list[ca.Function], bool]:
+    """Functions ``names`` from the library cached under ``key``, compiled on a miss.
+
+    Parameters
+    ----------
+    name
+        Stem of the library's file name.
+    key
+        Everything the Functions' code depends on (e.g. a serialised Function they are
+        derived from and the source of the derivation). With the compiler, its flags
+        and the CasADi version it names the library, so a hit needs no code generation.
+    build
+        Returns the Functions (named ``names``) to compile, called only on a miss.
+
+    Returns
+    -------
+    functions, hit
+        External Functions in the order of ``names``; whether the cache had them.
+
+    Raises
+    ------
+    CompileError
+        If there is no compiler or it fails.
+    """
+    cc = compiler()
+    digest = hashlib.sha256("\0".join([key, cc, *FLAGS, ca.__version__]).encode()).hexdigest()
+    library = cache_dir() / f"{name}-{digest[:20]}.so"
+    hit = library.exists()
+    if not hit:
+        _compile(build(), library, cc)
+    return [ca.external(n, str(library)) for n in names], hit
+
+
+def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
+    """Generate C for ``functions`` and compile it into ``library`` (atomically)."""
+    gen = ca.CodeGenerator("code.c")
+    for fun in functions:
+        gen.add(fun)
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+        src, out = Path(tmp) / "code.c", Path(tmp) / "code.so"
+        src.write_text(gen.dump())
+        result = subprocess.run([cc, *FLAGS, str(src), "-o", str(out)], capture_output=True)
+        if result.returncode != 0:
+            message = result.stderr.decode(errors="replace").strip().splitlines()[-3:]
+            raise CompileError(f"{cc} failed on the generated code: {' | '.join(message)}")
+        os.replace(out, library)
