@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # benchmarks/ is a top-level folder, not an installed package
     sys.path.insert(0, str(ROOT))
 
-from benchmarks import common, compiled, optimal_control, peer, simulation  # noqa: E402
+from benchmarks import common, compiled, optimal_control, peer, profile_ocp, simulation  # noqa: E402
 
 
 def _quiet(*_args, **_kw):
@@ -57,6 +57,13 @@ def test_compiled_benchmark_runs_on_a_tiny_grid(tmp_path, monkeypatch):
     assert not (tmp_path / "mine").exists()  # the benchmark compiled into its own cache
     assert os.environ["CRANECTL_CACHE"] == str(tmp_path / "mine")  # and restored the setting
     assert "break-even" in compiled.report(results)
+
+
+def test_profile_prints_every_nlp_function(capsys):
+    assert profile_ocp.main(["25"]) == 0
+    out = capsys.readouterr().out
+    for name in ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f", "IPOPT itself"):
+        assert name in out
 
 
 def test_loglog_slope_recovers_a_power_law():
