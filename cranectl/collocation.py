@@ -473,7 +473,8 @@ class OCPResult:
 #: IPOPT defaults under the user's options.  A smaller initial barrier parameter
 #: than IPOPT's 0.1: the guess of a collocation NLP (a simulation, an interpolation)
 #: is usually near-feasible, and a large mu first pushes it far into the interior.
-#: Measured on the crane start-up (N = 100, radau 3): mu_init = 0.1 stalls at an
+#: Measured on the crane start-up (N = 100, radau 3; before the AMD ordering and the
+#: OCP's rope-stretch coordinate): mu_init = 0.1 stalls at an
 #: acceptable point of cost 8.35 (41 iterations), 1e-3 converges to 8.1982
 #: (Solve_Succeeded, 36 iterations); at N = 10 0.1 ends infeasible, 1e-3 acceptable.
 #:
@@ -482,8 +483,8 @@ class OCPResult:
 #: by block, and AMD keeps its factorisation accurate and cheap.  Measured on the
 #: crane start-up at N = 25, 50, 100, 200 times four cranes (16 cold solves): 308
 #: iterations in all, 16-22 each, against 880 with MUMPS's choice, where single
-#: solves took 60-240 iterations (steps too inexact for the line search), and
-#: 40 against 76 ms per iteration spent inside IPOPT at N = 100.
+#: solves took 60-240 iterations, and 40 against 76 ms per iteration spent inside
+#: IPOPT at N = 100.
 DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3, "mumps_pivot_order": 0}
 
 #: IPOPT options used on top of the user's for warm starts.  The earlier point and
@@ -931,9 +932,10 @@ class Transcription:
 
         Radau's last point is the interval end, so the state at :math:`t_k` (k >= 1)
         is the previous interval's last collocation state and every row that depends
-        on the state alone is already enforced there: repeating it would add rows
-        that are active together with their copy, linearly dependent constraints on
-        which IPOPT's multipliers blow up.  Only the rows that see the control or the
+        on the state alone is already enforced there: repeating it would add an
+        identical row at every feasible point, a linearly dependent pair wherever it
+        is active (the multipliers are then not unique), and rows for nothing.  Only
+        the rows that see the control or the
         state derivative (which jump at :math:`t_k`) are repeated; the state-only
         rows get one more copy at :math:`t_0`.  Gauss-Legendre points exclude both
         interval ends, so there every row is enforced at every interval start.

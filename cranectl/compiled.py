@@ -2,10 +2,11 @@
 
 The collocation NLP's per-interval derivatives are the same Functions for every crane
 (the crane's numbers enter as parameters), so their C code is the same too. It is
-compiled once into a shared library named by the SHA-256 of the code, the compiler and
-its flags, and later builds load that library instead of compiling again. The library is
-written to a temporary name and renamed into place, so a crash or a parallel process
-never leaves a half-written library under the final name.
+compiled once into a shared library named by the SHA-256 of a key (what the code is
+derived from), the compiler, its flags and the CasADi version, and later builds load
+that library instead of generating and compiling again. The library is written to a
+temporary name and renamed into place, so a crash or a parallel process never leaves a
+half-written library under the final name.
 
 Cache directory: ``$CRANECTL_CACHE``, else ``$XDG_CACHE_HOME/cranectl``, else
 ``~/.cache/cranectl``.
@@ -23,10 +24,10 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Compiler flags: -O1 is 4x faster than CasADi's virtual machine on the crane's
-#: Hessian; -O2 compiles 1.6x longer and ran slower (measured on the interval Hessian).
+#: Compiler flags. With -O1 the crane's NLP Hessian evaluates 8x faster than on CasADi's
+#: virtual machine (benchmarks/README.md); in a trial -O2 compiled 1.6x longer and did not
+#: run faster, -O0 compiled 2.6x faster and ran 3x slower than -O1.
 FLAGS = ("-O1", "-fPIC", "-shared")
-
 
 #: Function options for CasADi's own just-in-time compilation (no disk cache: it
 #: compiles on every construction), for small Functions such as an integrator's
@@ -94,12 +95,19 @@ def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
     gen = ca.CodeGenerator("code.c")
     for fun in functions:
         gen.add(fun)
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-        src, out = Path(tmp) / "code.c", Path(tmp) / "code.so"
-        src.write_text(gen.dump())
-        result = subprocess.run([cc, *FLAGS, str(src), "-o", str(out)], capture_output=True)
-        if result.returncode != 0:
-            message = result.stderr.decode(errors="replace").strip().splitlines()[-3:]
-            raise CompileError(f"{cc} failed on the generated code: {' | '.join(message)}")
-        os.replace(out, library)
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+            src, out = Path(tmp) / "code.c", Path(tmp) / "code.so"
+            src.write_text(gen.dump())
+            cmd = [cc, *FLAGS, str(src), "-o", str(out)]
+            result = subprocess.run(cmd, capture_output=True)
+            if result.returncode != 0:
+                message = result.stderr.decode(errors="replace").strip().splitlines()[-3:]
+                raise CompileError(f"{cc} failed on the generated code: {' | '.join(message)}")
+            os.replace(out, library)
+    except OSError as exc:
+        raise CompileError(
+            f"cannot write the compiled library to {library.parent} ({exc.strerror}); "
+            "set CRANECTL_CACHE to a writable folder"
+        ) from None

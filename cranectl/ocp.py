@@ -11,8 +11,9 @@ references, so an optimal profile is commandable by construction.
 The OCP works in the *rope-stretch coordinates* ``Y``: the drum angle β and its rate are
 replaced by the rope's stretch at the drum, ``s = n u − r β``, and its rate (see
 :func:`to_model`). β ≈ n u/r is hundreds of radians while the stretch that carries the
-load is millimetres to centimetres, so in the model's own coordinates the rope force is a
-difference of two large NLP variables, resolved only to their relative precision.
+load is millimetres to centimetres: scaled by its own magnitude, a step in β that is tiny
+for the NLP changes the rope force by a large fraction, and no diagonal scaling can fix
+that. (Measured with the other changes of the same day in ``benchmarks/README.md``.)
 
 The OCP parameter vector is ``P = (p, X_init, φ_T, u_T)``: the crane's parameters, the
 initial state and the targets. Re-solving for another crane (load mass, rope length) only
@@ -70,11 +71,17 @@ class CraneOCP:
     parameters
         Numeric ``P`` for this problem.
     X_init
-        Initial state including the converter references.
+        Initial state including the converter references (model coordinates).
     guess
-        Initial guess, from a simulation of linear reference ramps.
+        Initial guess, from a simulation of linear reference ramps (OCP coordinates).
     settings
         The problem file's ``optimal:`` section.
+    method
+        Collocation settings.
+    rope
+        ``(n, r)`` of the coordinate change (:func:`to_model`): the OCP's states,
+        ``solution.x_grid`` and ``x_colloc`` among them, carry the rope stretch in rows 1
+        and 7; :meth:`model_states` converts them.
     """
 
     ocp: OCP
@@ -83,7 +90,6 @@ class CraneOCP:
     guess: Guess
     settings: Optimal
     method: Collocation
-
     rope: tuple[float, float]
 
     def model_states(self, Y: np.ndarray) -> np.ndarray:
@@ -145,10 +151,10 @@ def to_model(Y, rope: tuple[float, float]):
     .. math:: \beta = (n u - s)/r, \qquad \dot\beta = (n \dot u - \dot s)/r,
 
     every other entry unchanged. ``Y`` is a numpy vector or has the states as rows, or is
-    a CasADi expression. ``rope = (n, r)`` are numbers fixed when the OCP is built: any
-    constant invertible map is a valid change of variables, so re-solving for a crane
-    with another rope only makes ``s`` a slightly less apt coordinate, and the graph
-    stays free of parameter-dependent factors (a third fewer Hessian operations).
+    a CasADi expression. ``rope = (n, r)`` are numbers fixed when the OCP is built, not
+    NLP parameters: any constant invertible map is a valid change of variables, so
+    re-solving for a crane with another rope only makes ``s`` a slightly less apt
+    coordinate.
     """
     n, r = rope
     if isinstance(Y, (ca.SX, ca.MX)):

@@ -100,12 +100,13 @@ class Optimizer:
         Show IPOPT's progress (iteration, objective, infeasibility).
     threads
         Threads that evaluate the collocation intervals' derivatives (``Function.map``
-        with ``"thread"``); default: the CPUs this process may use, at most 2 (measured
-        at N = 100 on 2 cores: Hessian 69 → 42 ms, Jacobian 28 → 22 ms per call).
+        with ``"thread"``); default: the CPUs this process may use, at most 2. Measured
+        at N = 100 on 2 cores (``python -m benchmarks.profile_ocp 100 --threads 1``, and
+        without ``--threads``): Hessian 70 → 39 ms, Jacobian 28 → 19 ms a call.
     compile
         Compile the interval derivatives to C, cached on disk (:mod:`cranectl.compiled`):
         the first build for a model and grid compiles (~25 s), later builds load the
-        library (measured at N = 100: Hessian 4 ms, Jacobian 5 ms per call).
+        library (``profile_ocp 100 --compile``: Hessian and Jacobian 5 ms a call each).
 
     Raises
     ------
@@ -132,7 +133,7 @@ class Optimizer:
                 options,
                 verbose=verbose,
                 warm_start_options=CRANE_WARM_START,
-                parallel=threads if threads is not None else min(2, len(os.sched_getaffinity(0))),
+                parallel=threads if threads is not None else _default_threads(),
                 compile=compile,
             )
         except CompileError as exc:
@@ -178,6 +179,12 @@ class Optimizer:
             solve_time_s=sol.solve_time_s,
             resimulation_time_s=resim_time,
         )
+
+
+def _default_threads() -> int:
+    """The CPUs this process may use, at most 2 (more do not pay at these sizes)."""
+    usable = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    return min(2, len(usable) if usable else os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)

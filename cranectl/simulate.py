@@ -105,7 +105,8 @@ class Simulator:
         torque sources following a :class:`TorqueProgram`.
     compile
         JIT-compile the integrator's right-hand side and Jacobian to C (~2 s at
-        construction; measured on the paper's 30 s start-up with IDAS: 42 → 15 ms).
+        construction; the 30 s start-up with IDAS integrates in 20 instead of 45 ms,
+        benchmarks/README.md).
     """
 
     def __init__(

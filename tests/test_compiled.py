@@ -96,3 +96,11 @@ def test_compiled_crane_ocp_has_the_same_optimum(cache) -> None:
     fast = Optimizer(problem, verbose=False, compile=True).solve()
     assert fast.solution.cost == pytest.approx(plain.solution.cost, rel=1e-9)
     np.testing.assert_allclose(fast.solution.w, plain.solution.w, atol=1e-6)
+
+
+def test_unwritable_cache_is_a_clear_error(tmp_path, monkeypatch) -> None:
+    blocked = tmp_path / "file"
+    blocked.write_text("not a folder")
+    monkeypatch.setenv("CRANECTL_CACHE", str(blocked / "cache"))
+    with pytest.raises(compiled.CompileError, match="CRANECTL_CACHE"):
+        Transcription(_acceleration_limited(True, True), Collocation(N=4), compile=True)
