@@ -115,6 +115,9 @@ def test_interrupted_run_writes_nothing(results):
         stderr=subprocess.PIPE,
         text=True,
         cwd=ROOT,
+        # As from a terminal: a shell that started the test run in the background (nohup,
+        # `&`) leaves SIGINT ignored, and Python keeps an ignored SIGINT ignored.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         # The λ-mismatch warning is printed once the problem is loaded (all imports done):
