@@ -481,10 +481,10 @@ class OCPResult:
 #: MUMPS orders the KKT matrix by approximate minimum degree (``mumps_pivot_order``
 #: 0) instead of letting it choose (7): the collocation KKT matrix is banded, block
 #: by block, and AMD keeps its factorisation accurate and cheap.  Measured on the
-#: crane start-up at N = 25, 50, 100, 200 times four cranes (16 cold solves): 308
-#: iterations in all, 16-22 each, against 880 with MUMPS's choice, where single
-#: solves took 60-240 iterations, and 40 against 76 ms per iteration spent inside
-#: IPOPT at N = 100.
+#: crane start-up at N = 25, 50, 100, 200 times four cranes (16 cold solves,
+#: ``python -m benchmarks.robustness [--ipopt mumps_pivot_order=7]``): 308 iterations
+#: in all, 16-22 each, against 961 with MUMPS's choice (one of them only "acceptable"); inside IPOPT at N = 100,
+#: 40 against 76 ms per iteration.
 DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3, "mumps_pivot_order": 0}
 
 #: IPOPT options used on top of the user's for warm starts.  The earlier point and

@@ -28,9 +28,11 @@ from .trajectory import Trajectory
 
 #: Warm starts for another crane (load mass, rope length): the change moves the active
 #: constraints (the peak torque most), so IPOPT must not start at its final barrier value.
-#: Measured at N = 100 (paper start-up, then m = 2500 / u0 = 22, AMD ordering): 15 and 18
-#: iterations with these settings, 19 and 20 with 1e-3, 16 and 22 with 1e-5, 25 and 37 with
-#: the generic near-converged WARM_START_OPTIONS (mu_init 1e-8), against 21 and 22 cold.
+#: Measured with ``python -m benchmarks.robustness --warm --N 100 [--warm-option ...]``
+#: (from the paper's start-up to m = 2500 / u0 = 22 / m = 1500): 15 / 18 / 16 iterations
+#: with these settings, 19 / 20 / 16 with 1e-3, 15 / 25 / 14 with 1e-6, against 21 / 22 / 19
+#: cold. Adding mu_strategy adaptive gave 13 / 17 / 12, but over N = 25, 50, 200 it was
+#: no faster (14.2 against 13.6 s of IPOPT for the nine re-solves).
 CRANE_WARM_START = {
     "mu_init": 1e-4,
     "warm_start_bound_push": 1e-4,

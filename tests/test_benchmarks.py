@@ -11,7 +11,15 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # benchmarks/ is a top-level folder, not an installed package
     sys.path.insert(0, str(ROOT))
 
-from benchmarks import common, compiled, optimal_control, peer, profile_ocp, simulation  # noqa: E402
+from benchmarks import (  # noqa: E402
+    common,
+    compiled,
+    optimal_control,
+    peer,
+    profile_ocp,
+    robustness,
+    simulation,
+)
 
 
 def _quiet(*_args, **_kw):
@@ -64,6 +72,13 @@ def test_profile_prints_every_nlp_function(capsys):
     out = capsys.readouterr().out
     for name in ("nlp_hess_l", "nlp_jac_g", "nlp_grad_f", "IPOPT itself"):
         assert name in out
+
+
+def test_robustness_counts_every_solve(capsys):
+    assert robustness.main(["--N", "25", "--ipopt", "max_iter=200"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 1 + len(robustness.CRANES)
+    assert out[-1].startswith("cold: ") and "0 not succeeded" in out[-1]
 
 
 def test_loglog_slope_recovers_a_power_law():
