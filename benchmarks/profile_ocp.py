@@ -20,8 +20,12 @@ def main(argv=None) -> int:
     ap.add_argument("N", nargs="?", type=int, default=100, help="collocation intervals")
     ap.add_argument("--compile", action="store_true", help="compiled derivatives (cached)")
     ap.add_argument("--threads", type=int, default=None, help="derivative threads")
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="problem override"
+    )
     args = ap.parse_args(argv)
-    opt = Optimizer(problem_for(args.N), verbose=False, threads=args.threads, compile=args.compile)
+    problem = problem_for(args.N, *args.set)
+    opt = Optimizer(problem, verbose=False, threads=args.threads, compile=args.compile)
     res = opt.solve()
     stats = opt.transcription.solver.stats()
     it = max(res.solution.iterations, 1)

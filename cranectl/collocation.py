@@ -483,8 +483,9 @@ class OCPResult:
 #: by block, and AMD keeps its factorisation accurate and cheap.  Measured on the
 #: crane start-up at N = 25, 50, 100, 200 times four cranes (16 cold solves,
 #: ``python -m benchmarks.robustness [--ipopt mumps_pivot_order=7]``): 308 iterations
-#: in all, 16-22 each, against 961 with MUMPS's choice (one of them only "acceptable"); inside IPOPT at N = 100,
-#: 40 against 76 ms per iteration.
+#: in all, 16-22 each, against 961 with MUMPS's choice (17-213 each, one only
+#: "acceptable"); time inside IPOPT per iteration at N = 100: see ``python -m
+#: benchmarks.profile_ocp 100 [--set optimal.ipopt.mumps_pivot_order=7]``.
 DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3, "mumps_pivot_order": 0}
 
 #: IPOPT options used on top of the user's for warm starts.  The earlier point and
