@@ -128,3 +128,8 @@ def loglog_slope(n: Sequence[float], t: Sequence[float]) -> float:
         return float("nan")
     a, _ = np.polyfit(np.log(n[ok]), np.log(t[ok]), 1)
     return float(a)
+
+
+def per_call_ms(stats: dict, name: str) -> float:
+    """Wall time per call of nlpsol function ``name`` (e.g. ``nlp_hess_l``) [ms]."""
+    return 1e3 * stats[f"t_wall_{name}"] / max(stats.get(f"n_call_{name}", 0), 1)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from cranectl.optimal import Optimizer
 
-from .common import fmt_ratio, fmt_time, median, table
+from .common import fmt_ratio, fmt_time, median, per_call_ms, table
 from .optimal_control import WARM_CASES, problem_for
 
 
@@ -33,11 +33,6 @@ class CompiledResult:
     warm_iterations: dict[str, int] = field(default_factory=dict)
     hess_ms: tuple[float, float] = (float("nan"), float("nan"))  # VM, compiled
     failures: list[str] = field(default_factory=list)
-
-
-def _per_call_ms(opt: Optimizer, name: str) -> float:
-    stats = opt.transcription.solver.stats()
-    return 1e3 * stats[f"t_wall_{name}"] / max(stats[f"n_call_{name}"], 1)
 
 
 def run(Ns=(25, 50, 100, 200, 400), *, repeats: int = 3, log=print) -> dict[int, CompiledResult]:
@@ -76,7 +71,9 @@ def _grid(N: int, repeats: int, log) -> CompiledResult:
         r.cold.append(res.solve_time_s)
         r.ratios.append(r.vm_total[-1] / (opt.build_time_s + res.solve_time_s))
         r.iterations = res.solution.iterations
-        r.hess_ms = (_per_call_ms(vm, "nlp_hess_l"), _per_call_ms(opt, "nlp_hess_l"))
+        r.hess_ms = tuple(
+            per_call_ms(o.transcription.solver.stats(), "nlp_hess_l") for o in (vm, opt)
+        )
         log(
             f"  N={N:4d} rep {rep + 1}: VM {fmt_time(r.vm_total[-1])}, compiled build "
             f"{fmt_time(opt.build_time_s)} + cold {fmt_time(res.solve_time_s)}"

@@ -11,7 +11,7 @@ import argparse
 
 from cranectl.optimal import Optimizer
 
-from .common import machine
+from .common import machine, per_call_ms
 from .optimal_control import problem_for
 
 
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
             continue
         functions += stats[key]
         print(
-            f"  {name:12s} {calls:4d} calls, {1e3 * stats[key] / calls:7.2f} ms a call, "
+            f"  {name:12s} {calls:4d} calls, {per_call_ms(stats, name):7.2f} ms a call, "
             f"{1e3 * stats[key] / it:7.2f} ms per iteration"
         )
     print(

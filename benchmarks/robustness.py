@@ -20,8 +20,12 @@ from cranectl.optimal import CRANE_WARM_START
 
 from .optimal_control import problem_for
 
-CRANES = {"nominal": (), "m=2500": ("crane.m=2500",), "u0=22": ("initial.u0=22",)}
-CRANES["m=1500"] = ("crane.m=1500",)
+CRANES = {
+    "nominal": (),
+    "m=2500": ("crane.m=2500",),
+    "u0=22": ("initial.u0=22",),
+    "m=1500": ("crane.m=1500",),
+}
 
 
 def _options(pairs: list[str]) -> dict:

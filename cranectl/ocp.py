@@ -367,10 +367,8 @@ def _defect_scale(
     length), so the initial state's is representative.
     """
     scale = _state_scale(X_init, rope)
-    n, r = rope
-    T_v = np.eye(6)
-    T_v[1, 1], T_v[1, 5] = -1.0 / r, n / r  # β̇ = (n u̇ − ṡ)/r
-    M = np.array(model.mass_matrix(X_init[:6], p)) @ T_v
+    T = to_model(np.eye(N_OCP), rope)  # the map is linear: its columns are T's
+    M = np.array(model.mass_matrix(X_init[:6], p)) @ T[6:12, 6:12]
     scale[6:12] = np.abs(M) @ scale[6:12]
     return scale
 

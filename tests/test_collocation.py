@@ -240,10 +240,10 @@ def test_minimum_time_double_integrator(scheme: str) -> None:
 # --------------------------------------------------------------------------- #
 # Failure reporting
 # --------------------------------------------------------------------------- #
-def test_infeasible_problem_reports_violations_without_raising() -> None:
-    # Rest-to-rest over 1 m in 1 s needs |u| >= 4; only |u| <= 0.1 is allowed.
+def _unreachable_target() -> OCP:
+    """Rest-to-rest over 1 m in 1 s needs |u| >= 4; only |u| <= 0.1 is allowed."""
     f, x, u, p = double_integrator()
-    ocp = OCP(
+    return OCP(
         dynamics=f,
         T=1.0,
         stage_cost=ca.Function("L", [x, u, p], [u**2]),
@@ -252,7 +252,10 @@ def test_infeasible_problem_reports_violations_without_raising() -> None:
         u_lb=-0.1,
         u_ub=0.1,
     )
-    result = Transcription(ocp, Collocation(N=20), verbose=False).solve()
+
+
+def test_infeasible_problem_reports_violations_without_raising() -> None:
+    result = Transcription(_unreachable_target(), Collocation(N=20), verbose=False).solve()
     assert not result.success
     assert result.status == "Infeasible_Problem_Detected"
     assert result.violations, result.message
@@ -266,17 +269,10 @@ def test_infeasible_problem_reports_violations_without_raising() -> None:
 
 
 def test_iteration_limit_is_a_failure_not_an_exception() -> None:
-    f, x, u, p = double_integrator()
-    ocp = OCP(
-        dynamics=f,
-        T=1.0,
-        stage_cost=ca.Function("L", [x, u, p], [u**2]),
-        x0=[0.0, 0.0],
-        terminal=ca.Function("hf", [x, u, p], [x - ca.DM([1.0, 0.0])]),
-        u_lb=-0.1,
-        u_ub=0.1,
+    transcription = Transcription(
+        _unreachable_target(), Collocation(N=20), {"max_iter": 3}, verbose=False
     )
-    result = Transcription(ocp, Collocation(N=20), {"max_iter": 3}, verbose=False).solve()
+    result = transcription.solve()
     assert not result.success
     assert result.status == "Maximum_Iterations_Exceeded"
     assert result.iterations == 3
