@@ -82,7 +82,6 @@ only if :math:`E` is :math:`O(1)`).
 
 from __future__ import annotations
 
-import functools
 import inspect
 import time
 from collections.abc import Callable, Mapping
@@ -486,7 +485,18 @@ class OCPResult:
 #: in all, 16-22 each, against 961 with MUMPS's choice (17-213 each, one only
 #: "acceptable"); time inside IPOPT per iteration at N = 100: see ``python -m
 #: benchmarks.profile_ocp 100 [--set optimal.ipopt.mumps_pivot_order=7]``.
-DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {"mu_init": 1e-3, "mumps_pivot_order": 0}
+#:
+#: MUMPS does not scale the matrix (``mumps_scaling`` 0 instead of its automatic
+#: choice, 77): the transcription already scales variables and rows to O(1), and
+#: computing MUMPS's scaling at every factorisation cost a third of IPOPT's time.
+#: Same 16 cold solves, compiled derivatives (``python -m benchmarks.robustness
+#: --compile [--ipopt mumps_scaling=77]``): 306 iterations in 12.6 s of IPOPT
+#: against 308 in 18.3 s.
+DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
+    "mu_init": 1e-3,
+    "mumps_pivot_order": 0,
+    "mumps_scaling": 0,
+}
 
 #: IPOPT options used on top of the user's for warm starts.  The earlier point and
 #: its multipliers are taken as they are (tiny pushes into the interior), and the
@@ -658,6 +668,8 @@ class Transcription:
         self.violation_tol = violation_tol
         if derivatives not in ("structured", "casadi"):
             raise ValueError("derivatives must be 'structured' or 'casadi'")
+        if compile and derivatives != "structured":
+            raise ValueError("compile needs derivatives='structured'")
         if parallel < 1:
             raise ValueError("parallel must be >= 1")
         self._parallel = int(parallel)
@@ -693,9 +705,23 @@ class Transcription:
             "ipopt": ipopt,
             "print_time": self._verbose,
             "error_on_fail": False,
+            **self._no_nlp_grad(),
             **self._derivative_functions,
         }
         return ca.nlpsol(name, "ipopt", self._nlp, opts)
+
+    def _no_nlp_grad(self) -> dict[str, bool]:
+        """nlpsol options that take f, g and the multipliers from IPOPT as they are.
+
+        By default nlpsol differentiates the whole NLP once more after the solve
+        (its ``nlp_grad``: the multipliers of the bounds and of ``p``).  With the
+        structured derivatives that is a build-time cost for nothing, and the
+        compiled interval has no derivatives of its own to build it from.
+        """
+        if not self._derivative_functions:
+            return {}
+        keys = ("calc_f", "calc_g", "calc_lam_x", "calc_lam_p")
+        return {"no_nlp_grad": True, **dict.fromkeys(keys, False)}
 
     def _map_options(self) -> tuple[Any, ...]:
         """``Function.map`` arguments: serial, or threads over the intervals."""
@@ -733,6 +759,10 @@ class Transcription:
         C, D, B = meth.coefficients()
         self._start_rows = self._path_start_rows()
         local = self._local_function(C, D, B)
+        self._local = local
+        self._interval_functions = self._interval_functions_of(local)
+        # The NLP evaluates the interval through the compiled copy when there is one.
+        local_eval = self._interval_functions[0]
 
         # Decision vector layout (see class docstring).
         sizes = [nx * (N + 1), nx * N * d, nu * N, int(ocp.free_time)]
@@ -748,8 +778,7 @@ class Transcription:
         # Interval k sees only its own variables z_k (indices self._z_index[:, k]).
         self._z_index = self._local_indices()
         Z = ca.reshape(w[self._z_index.ravel(order="F").tolist()], *self._z_index.shape)
-        local_rows, quad = local.map(N)(Z, p)
-        self._local = local
+        local_rows, quad = local_eval.map(N, *self._map_options())(Z, p)
 
         sx, su = self._sx, self._su
         x_f = Xg[:, N] * sx
@@ -836,6 +865,7 @@ class Transcription:
         CasADi directly.  Same values as CasADi's own derivatives, to round-off.
         """
         nlp, rest, local = self._nlp, self._rest, self._local
+        grad_fun, jac_fun, hess_fun = self._interval_functions[1:]
         w, p = nlp["x"], nlp["p"]
         N, n_w, n_g = self.method.N, self.n_w, self.n_g
         zi = self._z_index  # (nz, N)
@@ -845,16 +875,6 @@ class Transcription:
         row_of = np.empty(n_rows * N, dtype=int)
         row_of[self._local_row_order] = np.arange(n_local)
         row_of = row_of.reshape(n_rows, N, order="F")
-
-        if self._compile:
-            # The derivatives are determined by the interval Function and this recipe.
-            key = local.serialize() + inspect.getsource(_interval_derivatives)
-            names = ["interval_grad", "interval_jac", "interval_hess"]
-            build = functools.partial(_interval_derivatives, local)
-            functions, self.compiled_from_cache = compiled("collocation", key, build, names)
-            grad_fun, jac_fun, hess_fun = functions
-        else:
-            grad_fun, jac_fun, hess_fun = _interval_derivatives(local)
 
         Z = ca.reshape(w[zi.ravel(order="F").tolist()], *zi.shape)
         lam_f_nlp = ca.MX.sym("lam_f")
@@ -904,6 +924,25 @@ class Transcription:
                 fun_opts,
             ),
         }
+
+    def _interval_functions_of(self, local: ca.Function) -> list[ca.Function]:
+        """The interval Function and its derivatives (:func:`_interval_derivatives`).
+
+        Compiled (from the disk cache) with ``compile=True``: then the NLP's cost and
+        rows, not only its derivatives, are evaluated by compiled code.
+        """
+        if not self._compile:
+            return [local, *_interval_derivatives(local)]
+        # The code is determined by the interval Function and the recipes below.
+        recipes = [_interval_derivatives, Transcription._interval_functions_of]
+        key = local.serialize() + "".join(inspect.getsource(r) for r in recipes)
+        names = ["interval", "interval_grad", "interval_jac", "interval_hess"]
+
+        def build() -> list[ca.Function]:
+            return [local, *_interval_derivatives(local)]  # local is named "interval"
+
+        functions, self.compiled_from_cache = compiled("collocation", key, build, names)
+        return functions
 
     def _local_blocks(self, rows: Any) -> list[Any]:
         """Split the ``(n_rows, N)`` local rows into the constraint blocks of the NLP.
