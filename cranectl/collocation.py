@@ -50,6 +50,9 @@ only scales :math:`h` (the usual time-scaling trick) and the mesh stays fixed.
   With a mass matrix the defects are
   :math:`E(x_{k,j}, u_k, p) \sum_r C_{rj} x_{k,r} = h\, f(x_{k,j}, u_k, p)`.
 * **Continuity**: :math:`x_{k+1} = \sum_r D_r x_{k,r}` with :math:`D_r = \ell_r(1)`.
+  Radau's last point is the interval end (:math:`\tau_d = 1`, :math:`D = e_d`), so
+  there the last collocation state *is* the next grid state: the NLP has no
+  variable :math:`x_{k,d}` and no continuity row, only :math:`x_{k+1}`.
 * **Quadrature**: :math:`\int_{t_k}^{t_{k+1}} L\,dt \approx h \sum_j B_j L(x_{k,j}, u_k, p)`
   with :math:`B_j = \int_0^1 \ell_j(\tau)\,d\tau`.
 
@@ -679,6 +682,9 @@ class Transcription:
         self._ipopt = self._ipopt_options(ipopt_options, verbose)
         self._warm_ipopt = {**self._ipopt, **WARM_START_OPTIONS, **_strip(warm_start_options)}
         self._verbose = verbose
+        # Collocation states stored per interval: Radau's last point is the interval end,
+        # whose state is the next grid state (no variable, no continuity row for it).
+        self._n_colloc = self.method.degree - (self.method.scheme == "radau")
         self._normalise_data()
         self._nlp = self._build_nlp()
         self._derivative_functions = (
@@ -765,7 +771,7 @@ class Transcription:
         local_eval = self._interval_functions[0]
 
         # Decision vector layout (see class docstring).
-        sizes = [nx * (N + 1), nx * N * d, nu * N, int(ocp.free_time)]
+        sizes = [nx * (N + 1), nx * N * self._n_colloc, nu * N, int(ocp.free_time)]
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         self._offsets = offsets
         w = ca.MX.sym("w", int(offsets[-1]))
@@ -953,7 +959,8 @@ class Transcription:
         ocp, N, d = self.ocp, self.method.N, self.method.degree
         nx = ocp.nx
         ng = ocp.path.numel_out(0) if ocp.path is not None else 0
-        ends = np.cumsum([nx * d, nx, ng * d, self._start_rows.size])
+        n_cont = nx * (self._n_colloc == d)  # no continuity rows with Radau
+        ends = np.cumsum([nx * d, n_cont, ng * d, self._start_rows.size])
 
         def reshape(block: Any, m: int, n: int) -> Any:
             if isinstance(block, np.ndarray):
@@ -996,12 +1003,13 @@ class Transcription:
         ``z_k = [x_k, vec(x_{k,1..d}), u_k, x_{k+1}, (T)]``: everything the interval's
         defects, continuity, path rows and quadrature depend on.
         """
-        ocp, N, d = self.ocp, self.method.N, self.method.degree
+        ocp, N = self.ocp, self.method.N
         nx, nu = ocp.nx, ocp.nu
         o = self._offsets
         k = np.arange(N)
         xg = o[0] + np.arange(nx)[:, None] + nx * k[None, :]
-        xc = o[1] + np.arange(nx * d)[:, None] + nx * d * k[None, :]
+        dc = self._n_colloc
+        xc = o[1] + np.arange(nx * dc)[:, None] + nx * dc * k[None, :]
         uk = o[2] + np.arange(nu)[:, None] + nu * k[None, :]
         parts = [xg, xc, uk, xg + nx]
         if ocp.free_time:
@@ -1030,14 +1038,17 @@ class Transcription:
     ) -> ca.Function:
         ocp, N, d = self.ocp, self.method.N, self.method.degree
         nx, nu, n_p = ocp.nx, ocp.nu, ocp.n_p
-        z = sym.sym("z", int(self._offsets_local(nx, nu, d)[-1]))
+        split = self._offsets_local(nx, nu)
+        z = sym.sym("z", int(split[-1]))
         p = sym.sym("p", n_p)
-        xk, xc, uk, x_next, t_var = ca.vertsplit(z, self._offsets_local(nx, nu, d).tolist())
-        xc = ca.reshape(xc, nx, d)
+        xk, xc, uk, x_next, t_var = ca.vertsplit(z, split.tolist())
+        xc = ca.reshape(xc, nx, self._n_colloc)
         h = t_var * self._T_scale / N if ocp.free_time else sym(self._T_range[0] / N)
         sx = ca.DM(self._sx)
         u = uk * ca.DM(self._su)
-        nodes = [xk * sx] + [xc[:, j] * sx for j in range(d)]  # physical units
+        shared_end = self._n_colloc < d  # Radau: the last node is x_{k+1}
+        stored = [xc[:, j] for j in range(self._n_colloc)] + ([x_next] if shared_end else [])
+        nodes = [xk * sx] + [x * sx for x in stored]  # physical units
 
         path_xdot = _takes_xdot(ocp.path)
         defects, path_values = [], []
@@ -1056,8 +1067,9 @@ class Transcription:
                 quad += B[j] * h * ocp.stage_cost(nodes[j], u, p)
             if ocp.path is not None:
                 path_values.append(ocp.path(nodes[j], u, p, *([xdot] if path_xdot else [])))
-        continuity = x_next - sum(D[r] * nodes[r] for r in range(d + 1)) / sx
-        parts = [*defects, continuity]
+        parts = defects
+        if not shared_end:
+            parts.append(x_next - sum(D[r] * nodes[r] for r in range(d + 1)) / sx)
         if ocp.path is not None:
             # The interval start is no collocation point of this interval: there the
             # derivative (with this interval's control) has to be computed.
@@ -1068,13 +1080,13 @@ class Transcription:
             "interval", [z, p], [ca.vertcat(*parts), quad], ["z", "p"], ["rows", "quad"]
         )
 
-    def _offsets_local(self, nx: int, nu: int, d: int) -> NDArray[np.int_]:
-        """Split points of ``z_k`` into ``x_k, x_{k,1..d}, u_k, x_{k+1}, T``."""
-        sizes = [0, nx, nx * d, nu, nx, int(self.ocp.free_time)]
+    def _offsets_local(self, nx: int, nu: int) -> NDArray[np.int_]:
+        """Split points of ``z_k`` into ``x_k, x_{k,1..}, u_k, x_{k+1}, T``."""
+        sizes = [0, nx, nx * self._n_colloc, nu, nx, int(self.ocp.free_time)]
         return np.cumsum(sizes).astype(int)
 
     def _variable_bounds(self) -> tuple[FloatArray, FloatArray, _Rows]:
-        ocp, N, d = self.ocp, self.method.N, self.method.degree
+        ocp, N, dc = self.ocp, self.method.N, self._n_colloc
         nx, nu = ocp.nx, ocp.nu
         x_lb = np.tile(self._x_lb / self._sx, (N + 1, 1))  # row per grid point
         x_ub = np.tile(self._x_ub / self._sx, (N + 1, 1))
@@ -1085,26 +1097,26 @@ class Transcription:
             x_group[0] = "initial"
         lb = [
             x_lb.ravel(),
-            np.tile(self._x_lb / self._sx, N * d),
+            np.tile(self._x_lb / self._sx, N * dc),
             np.tile(self._u_lb / self._su, N),
         ]
         ub = [
             x_ub.ravel(),
-            np.tile(self._x_ub / self._sx, N * d),
+            np.tile(self._x_ub / self._sx, N * dc),
             np.tile(self._u_ub / self._su, N),
         ]
-        group = [x_group.ravel(), np.full(nx * N * d, "x_bound"), np.full(nu * N, "u_bound")]
+        group = [x_group.ravel(), np.full(nx * N * dc, "x_bound"), np.full(nu * N, "u_bound")]
         index = [
             np.tile(np.arange(nx), N + 1),
-            np.tile(np.arange(nx), N * d),
+            np.tile(np.arange(nx), N * dc),
             np.tile(np.arange(nu), N),
         ]
         interval = [
             np.minimum(np.repeat(np.arange(N + 1), nx), N - 1),
-            np.repeat(np.arange(N * d) // d, nx),
+            np.repeat(np.arange(N * dc) // max(dc, 1), nx),
             np.repeat(np.arange(N), nu),
         ]
-        scale = [np.tile(self._sx, N + 1), np.tile(self._sx, N * d), np.tile(self._su, N)]
+        scale = [np.tile(self._sx, N + 1), np.tile(self._sx, N * dc), np.tile(self._su, N)]
         if ocp.free_time:
             lb.append(np.array([self._T_range[0] / self._T_scale]))
             ub.append(np.array([self._T_range[1] / self._T_scale]))
@@ -1186,7 +1198,9 @@ class Transcription:
         T = guess.T if guess.T is not None else self._T_scale
         t_grid = np.linspace(0.0, T, N + 1)
         h = T / N
-        t_colloc = (t_grid[:-1, None] + h * self.method.tau[None, 1:]).ravel()
+        # The stored collocation states (Radau's last one is the next grid state).
+        tau = self.method.tau[1 : 1 + self._n_colloc]
+        t_colloc = (t_grid[:-1, None] + h * tau[None, :]).ravel()
 
         if guess.x is None:
             start = self._x0 if self._x0 is not None else np.zeros(nx)
@@ -1216,8 +1230,12 @@ class Transcription:
     def _unpack(self, w: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, float]:
         ocp, N, d = self.ocp, self.method.N, self.method.degree
         o = self._offsets
-        x_grid = w[o[0] : o[1]].reshape(ocp.nx, N + 1, order="F") * self._sx[:, None]
-        x_colloc = w[o[1] : o[2]].reshape(ocp.nx, N * d, order="F") * self._sx[:, None]
+        x_grid = w[o[0] : o[1]].reshape(ocp.nx, N + 1, order="F")
+        x_stored = w[o[1] : o[2]].reshape(ocp.nx * self._n_colloc, N, order="F")
+        if self._n_colloc < d:  # Radau: the last collocation state is the next grid state
+            x_stored = np.vstack([x_stored, x_grid[:, 1:]])
+        x_colloc = x_stored.reshape(ocp.nx, N * d, order="F") * self._sx[:, None]
+        x_grid = x_grid * self._sx[:, None]
         u = w[o[2] : o[3]].reshape(ocp.nu, N, order="F") * self._su[:, None]
         T = float(w[o[3]] * self._T_scale) if ocp.free_time else self._T_range[0]
         return x_grid, x_colloc, u, T
