@@ -247,6 +247,10 @@ def _compiled_rounds(model, p, x0, grid, supply, results, ref, repeats, log) -> 
     fns = _ScipyRhs(model, p, supply.f0, compile=True)
     fns.rhs(0.0, x0), fns.jac(0.0, x0)
     out["scipy_build"] = time.perf_counter() - start
+    # The floor: the compiled right-hand side and Jacobian alone, per call, evaluated
+    # over the reference trajectory's states by one mapped call (no Python per call).
+    out["rhs_call"] = _per_call(fns.rhs_fun, ref, repeats)
+    out["jac_call"] = _per_call(fns.jac_fun, ref[:, :: max(ref.shape[1] // 1000, 1)], repeats)
     T = float(grid[-1])
     for _ in range(repeats):
         tr = sim.run(x0, p, supply)
@@ -262,6 +266,18 @@ def _compiled_rounds(model, p, x0, grid, supply, results, ref, repeats, log) -> 
         out["lsoda_error"] = _error(sol.y, ref)
         out["ratio"].append(out["lsoda"][-1] / out["idas"][-1])
     return out
+
+
+def _per_call(fun: ca.Function, X: np.ndarray, repeats: int) -> float:
+    """Median seconds per evaluation of ``fun`` over the columns of ``X`` (one map call)."""
+    mapped = fun.map(X.shape[1])
+    mapped(X)
+    times = []
+    for _ in range(max(repeats, 3)):
+        start = time.perf_counter()
+        mapped(X)
+        times.append(time.perf_counter() - start)
+    return median(times) / X.shape[1]
 
 
 def report(b: SimulationBenchmark) -> str:
@@ -359,6 +375,18 @@ def report(b: SimulationBenchmark) -> str:
             f"LSODA / IDAS {fmt_ratio(median(c['ratio']))} "
             f"({fmt_ratio(min(c['ratio']))}–{fmt_ratio(max(c['ratio']))}, same rounds)",
         )
+        idas = b.methods["idas"]
+        if "rhs_call" in c and idas.rhs_calls:
+            floor = idas.rhs_calls * c["rhs_call"] + (idas.jac_calls or 0) * c["jac_call"]
+            text += (
+                f"\n\nFloor: the compiled right-hand side alone takes "
+                f"{1e6 * c['rhs_call']:.2f} µs a call and its Jacobian "
+                f"{1e6 * c['jac_call']:.2f} µs, so IDAS's {idas.rhs_calls} + "
+                f"{idas.jac_calls} calls cost {fmt_time(floor)} before any step, Newton "
+                f"iteration or linear solve; 20× the best scipy method would need "
+                f"{fmt_time(median(b.methods[_best_scipy(b)].run) / 20)} in all "
+                f"({fmt_time(median(c['lsoda']) / 20)} against the compiled LSODA)."
+            )
     return text
 
 

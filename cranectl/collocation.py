@@ -493,8 +493,9 @@ class OCPResult:
 #: choice, 77): the transcription already scales variables and rows to O(1), and
 #: computing MUMPS's scaling at every factorisation cost a third of IPOPT's time.
 #: Same 16 cold solves, compiled derivatives (``python -m benchmarks.robustness
-#: --compile [--ipopt mumps_scaling=77]``): 306 iterations in 12.6 s of IPOPT
-#: against 308 in 18.3 s.
+#: --compile [--ipopt mumps_scaling=77]``, before Radau's end state was shared with
+#: the next grid point): 306 iterations in 12.6 s of IPOPT against 308 in 18.3 s.
+#: With the shared end state: 309 iterations in 7.6 s.
 DEFAULT_IPOPT_OPTIONS: dict[str, Any] = {
     "mu_init": 1e-3,
     "mumps_pivot_order": 0,

@@ -37,6 +37,8 @@ def test_simulation_benchmark_runs_on_a_short_startup():
     assert np.all(np.isfinite(b.ratios))
     text = simulation.report(b)
     assert "CasADi IDAS" in text and "scipy LSODA" in text
+    assert 0 < b.compiled["rhs_call"] < b.compiled["jac_call"]  # a Jacobian costs more
+    assert "Floor" in text
 
 
 def test_ocp_benchmark_runs_on_a_tiny_grid():

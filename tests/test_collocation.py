@@ -513,3 +513,26 @@ def test_state_only_path_rows_are_not_repeated_at_radau_interval_starts(
     result = t.solve(guess=CRANE_GUESS)
     assert result.success, result.message
     assert np.max(result.x_grid[0]) <= 10.0 + 1e-7  # held at every grid point
+
+
+@pytest.mark.parametrize("scheme", ["radau", "legendre"])
+def test_radau_shares_the_interval_end_state_with_the_next_grid_point(scheme: str) -> None:
+    # Radau's last collocation point is the interval end: its state is the next grid
+    # state itself, so the NLP holds neither a copy of it nor a continuity row.
+    # Legendre's points are interior: all d states per interval and continuity rows.
+    ocp = crane_ocp()
+    N, d = 10, 3
+    t = Transcription(ocp, Collocation(N=N, degree=d, scheme=scheme), verbose=False)
+    stored = d - 1 if scheme == "radau" else d
+    assert t.n_w == ocp.nx * (N + 1) + ocp.nx * N * stored + ocp.nu * N
+    continuity = int(np.sum(t._g_rows.group == "continuity"))
+    assert continuity == (0 if scheme == "radau" else N * ocp.nx)
+    result = t.solve(guess=CRANE_GUESS)
+    assert result.success, result.message
+    assert result.x_colloc.shape == (ocp.nx, N * d)
+    if scheme == "radau":  # the last node of every interval is the next grid state
+        np.testing.assert_array_equal(result.x_colloc[:, d - 1 :: d], result.x_grid[:, 1:])
+    # Either way each interval's polynomial ends at the next grid state (Legendre: to
+    # the constraint tolerance, by its continuity rows).
+    ends = result.x_at(result.t_grid[1:] - 1e-9 * result.T / N)
+    np.testing.assert_allclose(ends, result.x_grid[:, 1:], atol=1e-6)

@@ -1,4 +1,4 @@
-"""Compiled interval derivatives (cranectl.compiled): same numbers, cached, clear failures."""
+"""Compiled interval functions (cranectl.compiled): same numbers, cached, clear failures."""
 
 from __future__ import annotations
 
@@ -21,10 +21,15 @@ def cache(tmp_path, monkeypatch):
 
 
 def _derivatives(t: Transcription, w0, l0):
+    """Cost, gradient, rows, Jacobian, Hessian (compiled: all through the library)."""
     fun = t._derivative_functions
+    f, grad = fun["grad_f"](w0, [])
+    g, jac = fun["jac_g"](w0, [])
     return (
-        np.array(fun["grad_f"](w0, [])[1]).ravel(),
-        np.array(ca.densify(fun["jac_g"](w0, [])[1])),
+        float(f),
+        np.array(grad).ravel(),
+        np.array(g).ravel(),
+        np.array(ca.densify(jac)),
         np.array(ca.densify(fun["hess_lag"](w0, [], 0.7, l0))),
     )
 
