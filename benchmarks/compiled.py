@@ -1,4 +1,4 @@
-"""Compiled interval derivatives (``Optimizer(compile=True)``) against CasADi's VM.
+"""Compiled interval functions (``Optimizer(compile=True)``) against CasADi's VM.
 
 Per grid size N: the first compiled build, into an empty cache directory, generates and
 compiles the C code; every later build loads the cached library. Each repeat then builds
@@ -131,6 +131,7 @@ def report(results: dict[int, CompiledResult]) -> str:
             "break-even",
         ],
         rows,
-        "Compiled interval derivatives (`Optimizer(compile=True)`, gcc -O1, cached on disk) "
-        "against CasADi's virtual machine; goals at N = 100: build + cold ≤ 2 s, warm ≤ 0.3 s",
+        "Compiled interval functions and derivatives (`Optimizer(compile=True)`, gcc -O1, "
+        "cached on disk) against CasADi's virtual machine; "
+        "goals at N = 100: build + cold ≤ 2 s, warm ≤ 0.3 s",
     )
