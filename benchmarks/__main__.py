@@ -48,7 +48,7 @@ def main(argv=None) -> int:
             Ns,
             repeats=reps,
             peer_N=peer_N,
-            peer_repeats=2 if args.quick and not args.repeats else None,
+            peer_repeats=1 if args.quick and not args.repeats else None,
             cold_of_warm_cases=not args.quick,
             log=log,
         )

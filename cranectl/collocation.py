@@ -609,7 +609,9 @@ class Transcription:
                       \operatorname{vec}(\tilde X_{colloc}),\;
                       \operatorname{vec}(\tilde U),\; T/T_s\big]
 
-    (the last entry only for a free final time).  One interval is a CasADi
+    (the last entry only for a free final time); with Radau points
+    :math:`\tilde X_{colloc}` holds the first :math:`d-1` collocation states of
+    each interval, the last one being the next grid state.  One interval is a CasADi
     Function, mapped over the ``N`` intervals with :meth:`casadi.Function.map`,
     so the expression graph does not grow with ``N``.  The OCP parameter ``p``
     is the NLP parameter: :meth:`solve` with another ``p`` reuses the solver.
@@ -1001,7 +1003,8 @@ class Transcription:
     def _local_indices(self) -> NDArray[np.int_]:
         """Indices in ``w`` of each interval's variables ``z_k``, as columns ``(nz, N)``.
 
-        ``z_k = [x_k, vec(x_{k,1..d}), u_k, x_{k+1}, (T)]``: everything the interval's
+        ``z_k = [x_k, vec(x_{k,1..d'}), u_k, x_{k+1}, (T)]`` (d' = d - 1 with Radau,
+        whose x_{k,d} is x_{k+1}; d' = d otherwise): everything the interval's
         defects, continuity, path rows and quadrature depend on.
         """
         ocp, N = self.ocp, self.method.N
