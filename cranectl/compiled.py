@@ -21,13 +21,16 @@ import subprocess
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from subprocess import DEVNULL, PIPE
 
 import casadi as ca
 
 #: Compiler flags. With -O1 the crane's NLP Hessian evaluates 8x faster than on CasADi's
 #: virtual machine (benchmarks/README.md); in a trial -O2 compiled 1.6x longer and did not
-#: run faster, -O0 compiled 2.6x faster and ran 3x slower than -O1.
-FLAGS = ("-O1", "-fPIC", "-shared")
+#: run faster, -O0 compiled 2.6x faster and ran 3x slower than -O1. Each Function is
+#: compiled to an object file of its own, all at once (the crane's interval Hessian takes
+#: 26 of the 34 s alone), then linked with -shared.
+FLAGS = ("-O1", "-fPIC")
 
 #: Function options for CasADi's own just-in-time compilation (no disk cache: it
 #: compiles on every construction), for small Functions such as an integrator's
@@ -91,20 +94,37 @@ def compiled(
 
 
 def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
-    """Generate C for ``functions`` and compile it into ``library`` (atomically)."""
-    gen = ca.CodeGenerator("code.c")
-    for fun in functions:
-        gen.add(fun)
+    """Generate C for ``functions`` and compile it into ``library`` (atomically).
+
+    One C file per Function, compiled in parallel processes, then linked.
+    """
     try:
         library.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-            src, out = Path(tmp) / "code.c", Path(tmp) / "code.so"
-            src.write_text(gen.dump())
-            cmd = [cc, *FLAGS, str(src), "-o", str(out)]
-            result = subprocess.run(cmd, capture_output=True)
-            if result.returncode != 0:
-                message = result.stderr.decode(errors="replace").strip().splitlines()[-3:]
-                raise CompileError(f"{cc} failed on the generated code: {' | '.join(message)}")
+            objects, jobs = [], []
+            try:
+                for fun in functions:
+                    src = Path(tmp) / f"{fun.name()}.c"
+                    gen = ca.CodeGenerator(src.name)
+                    gen.add(fun)
+                    src.write_text(gen.dump())
+                    objects.append(src.with_suffix(".o"))
+                    cmd = [cc, *FLAGS, "-c", str(src), "-o", str(objects[-1])]
+                    jobs.append(subprocess.Popen(cmd, stdout=DEVNULL, stderr=PIPE))
+                results = [(job.communicate()[1], job.returncode) for job in jobs]
+            finally:  # an error or Ctrl-C here leaves no compiler running
+                for job in jobs:
+                    if job.poll() is None:
+                        job.kill()
+            out = Path(tmp) / "code.so"
+            if all(code == 0 for _, code in results):
+                cmd = [cc, "-shared", *map(str, objects), "-o", str(out)]
+                link = subprocess.run(cmd, stdout=DEVNULL, stderr=PIPE)
+                results.append((link.stderr, link.returncode))
+            for stderr, code in results:
+                if code != 0:
+                    message = stderr.decode(errors="replace").strip().splitlines()[-3:]
+                    raise CompileError(f"{cc} failed on the generated code: {' | '.join(message)}")
             os.replace(out, library)
     except OSError as exc:
         raise CompileError(
