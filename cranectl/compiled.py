@@ -21,7 +21,6 @@ import subprocess
 import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from subprocess import DEVNULL, PIPE
 
 import casadi as ca
 
@@ -29,7 +28,7 @@ import casadi as ca
 #: virtual machine (benchmarks/README.md); in a trial -O2 compiled 1.6x longer and did not
 #: run faster, -O0 compiled 2.6x faster and ran 3x slower than -O1. Each Function is
 #: compiled to an object file of its own, all at once (the crane's interval Hessian takes
-#: 26 of the 34 s alone), then linked with -shared.
+#: most of the time), then linked with -shared.
 FLAGS = ("-O1", "-fPIC")
 
 #: Function options for CasADi's own just-in-time compilation (no disk cache: it
@@ -110,7 +109,8 @@ def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
                     src.write_text(gen.dump())
                     objects.append(src.with_suffix(".o"))
                     cmd = [cc, *FLAGS, "-c", str(src), "-o", str(objects[-1])]
-                    jobs.append(subprocess.Popen(cmd, stdout=DEVNULL, stderr=PIPE))
+                    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.PIPE}
+                    jobs.append(subprocess.Popen(cmd, **quiet))
                 results = [(job.communicate()[1], job.returncode) for job in jobs]
             finally:  # an error or Ctrl-C here leaves no compiler running
                 for job in jobs:
@@ -119,7 +119,7 @@ def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
             out = Path(tmp) / "code.so"
             if all(code == 0 for _, code in results):
                 cmd = [cc, "-shared", *map(str, objects), "-o", str(out)]
-                link = subprocess.run(cmd, stdout=DEVNULL, stderr=PIPE)
+                link = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
                 results.append((link.stderr, link.returncode))
             for stderr, code in results:
                 if code != 0:
