@@ -92,6 +92,10 @@ def compiled(
     return [ca.external(n, str(library)) for n in names], hit
 
 
+#: The compiler's output: its error messages only.
+_QUIET = {"stdout": subprocess.DEVNULL, "stderr": subprocess.PIPE}
+
+
 def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
     """Generate C for ``functions`` and compile it into ``library`` (atomically).
 
@@ -109,8 +113,7 @@ def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
                     src.write_text(gen.dump())
                     objects.append(src.with_suffix(".o"))
                     cmd = [cc, *FLAGS, "-c", str(src), "-o", str(objects[-1])]
-                    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.PIPE}
-                    jobs.append(subprocess.Popen(cmd, **quiet))
+                    jobs.append(subprocess.Popen(cmd, **_QUIET))
                 results = [(job.communicate()[1], job.returncode) for job in jobs]
             finally:  # an error or Ctrl-C here leaves no compiler running
                 for job in jobs:
@@ -119,7 +122,7 @@ def _compile(functions: list[ca.Function], library: Path, cc: str) -> None:
             out = Path(tmp) / "code.so"
             if all(code == 0 for _, code in results):
                 cmd = [cc, "-shared", *map(str, objects), "-o", str(out)]
-                link = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                link = subprocess.run(cmd, **_QUIET)
                 results.append((link.stderr, link.returncode))
             for stderr, code in results:
                 if code != 0:
