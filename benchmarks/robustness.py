@@ -7,7 +7,8 @@ u0 = 22, m = 1500) and prints each solve and the totals, so settings are compare
 whole set. ``--ipopt KEY=VALUE`` overrides IPOPT options (e.g. ``mumps_pivot_order=7``,
 MUMPS's own ordering choice, against cranectl's default AMD). ``--warm`` instead
 warm-starts each changed crane from the nominal solution, with ``--warm-option KEY=VALUE``
-overriding :data:`cranectl.optimal.CRANE_WARM_START`.
+overriding :data:`cranectl.optimal.CRANE_WARM_START`. ``--crane KEY=VALUE`` adds a crane
+(a problem override such as ``crane.m=2100``) to the four.
 """
 
 from __future__ import annotations
@@ -50,7 +51,9 @@ def main(argv=None) -> int:
     ap.add_argument("--warm", action="store_true", help="warm re-solves from the nominal crane")
     ap.add_argument("--warm-option", nargs="*", default=[], metavar="KEY=VALUE")
     ap.add_argument("--compile", action="store_true", help="compiled derivatives (cached)")
+    ap.add_argument("--crane", nargs="*", default=[], metavar="KEY=VALUE", help="more cranes")
     args = ap.parse_args(argv)
+    cranes = {**CRANES, **{override: (override,) for override in args.crane}}
     ipopt = {"max_iter": 400, "tol": 1e-8, **_options(args.ipopt)}
     warm_options = {**CRANE_WARM_START, **_options(args.warm_option)}
     total_it = total_time = failures = 0
@@ -66,7 +69,7 @@ def main(argv=None) -> int:
             compile=args.compile,
         )
         base = tr.solve(p=nominal.parameters, guess=nominal.guess) if args.warm else None
-        for name, overrides in CRANES.items():
+        for name, overrides in cranes.items():
             if args.warm and name == "nominal":
                 continue
             cocp = nominal if name == "nominal" else build_crane_ocp(problem_for(N, *overrides))
@@ -78,7 +81,7 @@ def main(argv=None) -> int:
             total_time += res.solve_time_s
             failures += res.status != "Solve_Succeeded"
             print(
-                f"N={N:4d} {name:8s} {res.iterations:4d} it {res.solve_time_s:7.2f} s "
+                f"N={N:4d} {name:13s} {res.iterations:4d} it {res.solve_time_s:7.2f} s "
                 f"{res.status:28s} cost {res.cost:.6f}",
                 flush=True,
             )

@@ -77,9 +77,11 @@ def test_profile_prints_every_nlp_function(capsys):
 
 
 def test_robustness_counts_every_solve(capsys):
-    assert robustness.main(["--N", "25", "--ipopt", "max_iter=200"]) == 0
+    args = ["--N", "25", "--ipopt", "max_iter=200", "--crane", "crane.m=2100"]
+    assert robustness.main(args) == 0
     out = capsys.readouterr().out.splitlines()
-    assert len(out) == 1 + len(robustness.CRANES)
+    assert len(out) == 1 + len(robustness.CRANES) + 1
+    assert "crane.m=2100" in out[-2]
     assert out[-1].startswith("cold: ") and "0 not succeeded" in out[-1]
 
 
