@@ -54,7 +54,7 @@ def main(argv=None) -> int:
         )
         out.append(optimal_control.report(b))
         print(out[-1] + "\n", flush=True)
-        # One compile per grid (~25 s each): --quick compiles N = 25 only.
+        # One compile per grid (~30 s each): --quick compiles N = 25 only.
         c = compiled.run((25,) if args.quick else Ns, repeats=reps, log=log)
         out.append(compiled.report(c))
         print(out[-1] + "\n", flush=True)

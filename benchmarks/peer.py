@@ -19,7 +19,8 @@ What is the same
     * the same starting point: states interpolated linearly from the guess on the grid
       (a linear interpolant of ``ocp.t``), controls per interval;
     * the same IPOPT options (cranectl's ``DEFAULT_IPOPT_OPTIONS``: ``mu_init 1e-3``,
-      MUMPS with AMD ordering; ``tol 1e-8``, ``max_iter 1000``, silent).
+      MUMPS with AMD ordering and without its own scaling; ``tol 1e-8``, ``max_iter
+      1000``, silent).
 
 What differs
     * simple bounds: cranectl passes the state and control bounds to IPOPT as variable
@@ -37,6 +38,9 @@ What differs
       path and terminal Functions' ``Ẋ`` input receives ``model.f`` everywhere in rockit,
       the collocation polynomial's slope at the collocation points in cranectl (equal at
       any feasible point).
+    * continuity: rockit keeps each interval's last collocation state as a variable tied
+      to the next grid state by continuity rows; cranectl's Radau transcription uses the
+      grid state itself there (the same NLP with those substituted out).
     * path rows: rockit enforces every path row at every interval start; cranectl's
       Radau transcription repeats there only the rows that depend on the control or
       ``Ẋ`` (the others hold already at the previous interval's last point, the same

@@ -53,8 +53,9 @@ class Outputs:
 
 
 COMPILE_HELP = (
-    "compile the NLP's derivatives to C (needs a C compiler; the first run for a model and "
-    "grid compiles for ~25 s, later runs load the cached library: ~2x faster solves)"
+    "compile the NLP's per-interval function and derivatives to C (needs a C compiler; the "
+    "first run for a model and grid compiles for ~30 s, later runs load the cached library: "
+    "build and solve ~3x faster)"
 )
 
 

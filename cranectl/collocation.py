@@ -636,9 +636,10 @@ class Transcription:
         ``"structured"``: gradient, Jacobian and Hessian assembled interval by
         interval (see :meth:`_structured_derivatives`); ``"casadi"``: CasADi's own.
     parallel
-        Threads that evaluate the mapped interval derivatives.
+        Threads that evaluate the mapped interval Function and its derivatives.
     compile
-        Compile the interval derivatives to C (:mod:`cranectl.compiled`): the first
+        Compile the interval Function and its derivatives to C
+        (:mod:`cranectl.compiled`): the first
         build for a model compiles (tens of seconds), later builds load the cached
         library. Only with ``derivatives="structured"``.
 
@@ -768,7 +769,6 @@ class Transcription:
         C, D, B = meth.coefficients()
         self._start_rows = self._path_start_rows()
         local = self._local_function(C, D, B)
-        self._local = local
         self._interval_functions = self._interval_functions_of(local)
         # The NLP evaluates the interval through the compiled copy when there is one.
         local_eval = self._interval_functions[0]
@@ -873,8 +873,8 @@ class Transcription:
         terminal conditions, control rates, terminal cost) are differentiated by
         CasADi directly.  Same values as CasADi's own derivatives, to round-off.
         """
-        nlp, rest, local = self._nlp, self._rest, self._local
-        grad_fun, jac_fun, hess_fun = self._interval_functions[1:]
+        nlp, rest = self._nlp, self._rest
+        local, grad_fun, jac_fun, hess_fun = self._interval_functions
         w, p = nlp["x"], nlp["p"]
         N, n_w, n_g = self.method.N, self.n_w, self.n_g
         zi = self._z_index  # (nz, N)

@@ -84,7 +84,7 @@ def strategy_programs(
 def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> Comparison:
     """Solve the problem's OCP and simulate the three strategies on one grid.
 
-    ``verbose`` shows IPOPT's progress; ``compile`` compiles the NLP's derivatives (see
+    ``verbose`` shows IPOPT's progress; ``compile`` compiles the NLP's interval functions (see
     :class:`cranectl.optimal.Optimizer`).
 
     Raises

@@ -1,6 +1,6 @@
 """CasADi Functions compiled to C once per machine, cached on disk by their code.
 
-The collocation NLP's per-interval derivatives are the same Functions for every crane
+The collocation NLP's interval Function and its derivatives are the same for every crane
 (the crane's numbers enter as parameters), so their C code is the same too. It is
 compiled once into a shared library named by the SHA-256 of a key (what the code is
 derived from), the compiler, its flags and the CasADi version, and later builds load

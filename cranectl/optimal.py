@@ -106,9 +106,10 @@ class Optimizer:
         at N = 100 on 2 cores (``python -m benchmarks.profile_ocp 100 --threads 1``, and
         without ``--threads``): Hessian 70 → 39 ms, Jacobian 28 → 19 ms a call.
     compile
-        Compile the interval derivatives to C, cached on disk (:mod:`cranectl.compiled`):
-        the first build for a model and grid compiles (~25 s), later builds load the
-        library (``profile_ocp 100 --compile``: Hessian and Jacobian 5 ms a call each).
+        Compile the interval Function and its derivatives to C, cached on disk
+        (:mod:`cranectl.compiled`): the first build for a model and grid compiles
+        (~30 s), later builds load the library (``python -m benchmarks.profile_ocp 100
+        --compile``: Hessian 4 ms, Jacobian 2 ms a call).
 
     Raises
     ------

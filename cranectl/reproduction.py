@@ -181,10 +181,7 @@ FIGURES: tuple[PaperFigure, ...] = (
         "Fig. 7",
         1.2,
         "-",
-        lambda tr, m: (
-            compute_metrics(tr)["peak_elastic_torque_slew_Nm"]
-            / compute_metrics(tr)["peak_drive_torque_slew_Nm"]
-        ),
+        lambda tr, m: m["peak_elastic_torque_slew_Nm"] / m["peak_drive_torque_slew_Nm"],
         0.10,
         "max abs M_el1 / max abs M1 ('20 % higher')",
     ),

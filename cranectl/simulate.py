@@ -105,7 +105,7 @@ class Simulator:
         torque sources following a :class:`TorqueProgram`.
     compile
         JIT-compile the integrator's right-hand side and Jacobian to C (~2 s at
-        construction; the 30 s start-up with IDAS integrates in 20 instead of 45 ms,
+        construction; the 30 s start-up with IDAS integrates about 3x faster,
         benchmarks/README.md).
     """
 
