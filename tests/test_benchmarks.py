@@ -37,7 +37,9 @@ def test_simulation_benchmark_runs_on_a_short_startup():
     assert np.all(np.isfinite(b.ratios))
     text = simulation.report(b)
     assert "CasADi IDAS" in text and "scipy LSODA" in text
-    assert 0 < b.compiled["rhs_call"] < b.compiled["jac_call"]  # a Jacobian costs more
+    # Both per-call times are measured and positive; which is larger is a timing, and timings
+    # belong in benchmarks/ (a loaded machine once measured 6.8e-6 s against 4.9e-6 s).
+    assert b.compiled["rhs_call"] > 0 and b.compiled["jac_call"] > 0
     assert "Floor" in text
 
 
