@@ -19,7 +19,7 @@ import warnings
 from pathlib import Path
 
 from cranectl.studies.engine import EngineOptions
-from cranectl.studies.library import parse_grid, run_library, summary
+from cranectl.studies.library.build import parse_grid, run_library, summary
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_GRID = ["crane.m=500:4000:6", "initial.u0=8:40:6"]

@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # the names, for type checkers and IDEs; at run time they loa
     from .problem import Problem, load_problem
     from .simulation import Trajectory, simulate
     from .studies import Comparison, compare
-    from .studies.library_commands import Library
+    from .studies.library.read import Library
 
 #: Public name -> the module that defines it. Imported on first use, so that
 #: ``cranectl --version`` and the command line's Ctrl-C handler are up before CasADi loads.
@@ -43,7 +43,7 @@ _EXPORTS = {
     "simulate": ".simulation",
     "Comparison": ".studies",
     "compare": ".studies",
-    "Library": ".studies.library_commands",
+    "Library": ".studies.library.read",
 }
 
 

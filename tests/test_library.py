@@ -24,8 +24,8 @@ from cranectl.analysis.metrics import compute_metrics
 from cranectl.errors import OCPError, ProblemError
 from cranectl.optimal import Optimizer
 from cranectl.studies.engine import EngineOptions
-from cranectl.studies.library import load, parse_grid, run_library
-from cranectl.studies.library_commands import Library, read_breakpoint_table, simulate_commands
+from cranectl.studies.library.build import load, parse_grid, run_library
+from cranectl.studies.library.read import Library, read_breakpoint_table, simulate_commands
 
 COARSE = ["optimal.collocation.intervals=20"]
 GRID = ["crane.m=2000,2500"]

@@ -186,7 +186,7 @@ def _add_other_verbs(sub) -> None:
     mpc.add_argument("--out", required=True, type=Path, help="output folder")
     mpc.add_argument("--quiet", action="store_true", help="print nothing on success")
     mpc.add_argument("--no-realtime", action="store_true", help="record overruns, no fallback")
-    mpc.set_defaults(run=lambda a: import_module("cranectl.studies.mpc").run_cli(a))
+    mpc.set_defaults(run=lambda a: import_module("cranectl.cli.mpc").run_cli(a))
 
     rep = sub.add_parser("reproduce", help="print the 'paper vs cranectl' table (Markdown)")
     _common(rep)

@@ -1,7 +1,7 @@
 """The verbs of the command line: one function per verb, ``args`` in, exit code out.
 
 Each loads its problem, runs its study and publishes its files through
-:class:`cranectl.studies.outputs.Outputs` (all or nothing).
+:class:`cranectl.cli.outputs.Outputs` (all or nothing).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 from .. import errors
 from ..io import INTERRUPTS
-from ..studies.outputs import Outputs
+from .outputs import Outputs
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -209,10 +209,10 @@ def _say(args: argparse.Namespace, text: str) -> None:
 
 
 def library_verb(name: str):
-    """A verb of :mod:`cranectl.studies.library_cli` (imported when it runs)."""
+    """A verb of :mod:`cranectl.cli.library` (imported when it runs)."""
 
     def run(args: argparse.Namespace) -> int:
-        from ..studies import library_cli
+        from . import library as library_cli
 
         return getattr(library_cli, name)(args, Outputs, _say)
 

@@ -12,27 +12,23 @@ Strategies, all on the problem's ``plant:`` (true parameters, wind):
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
 
 import numpy as np
 
-from .. import errors
 from ..analysis.metrics import CALM_SWAY, compute_metrics
 from ..control.loop import ClosedLoop, make_plant, run_closed_loop
 from ..control.reference import hold_reference, operator_reference, optimal_reference
 from ..errors import ProblemError
 from ..optimal import Optimizer
-from ..problem import Problem, bind, load_problem
+from ..problem import Problem, bind
 from ..simulation import shapers
 from ..simulation.plant import plant_problem
 from ..simulation.run import output_grid, with_steady
 from ..simulation.strategies import baseline_strategies, design_rope_length
-from ..simulation.trajectory import CSV_COLUMNS, Trajectory
-from .mpc_outputs import controls_csv, estimates_csv, figures, scenario_metrics
-from .outputs import Outputs
+from ..simulation.trajectory import Trajectory
+from .mpc_outputs import scenario_metrics
 
 SHAPER_KEYS = ("s_curve", "zv", "zvd", "ei")
 
@@ -170,33 +166,3 @@ def summary(problem: Problem, study: dict) -> dict:
         "calm_sway_rad": CALM_SWAY,
         "metrics": study["metrics"],
     }
-
-
-def run_cli(args: argparse.Namespace) -> int:
-    """The ``cranectl mpc PROBLEM --out DIR`` verb."""
-    problem = load_problem(args.problem, args.set)
-    out = Outputs(args.out)
-
-    def say(text: str) -> None:
-        if not args.quiet:
-            print(text, file=sys.stderr, flush=True)
-
-    study = run_mpc_study(problem, say, realtime=not args.no_realtime)
-    out.text(
-        "trajectory.csv",
-        study["trajectories"]["closed_loop"].csv_text((*CSV_COLUMNS, "F_r", "F_t")),
-    )
-    out.text("estimates.csv", estimates_csv(study["loop"]))
-    out.text("controls.csv", controls_csv(study["loop"]))
-    data = summary(problem, study)
-    out.json("mpc.json", data)
-    out.figures(figures(problem, study))
-    out.commit()
-    for key, m in data["metrics"].items():
-        say(f"{key:>20s}: residual sway {m['residual_sway_rad']:.3g} rad, "
-            f"calm {m['calm_time_s']} s")  # fmt: skip
-    say(f"step time median {data['step_time_median_s']:.3g} s, "
-        f"p99 {data['step_time_p99_s']:.3g} s, max {data['step_time_max_s']:.3g} s "
-        f"(sample {data['sample_time_s']} s); "
-        f"{len(data['fallbacks'])} fallbacks")  # fmt: skip
-    return errors.EXIT_OK

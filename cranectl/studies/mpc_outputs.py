@@ -1,4 +1,4 @@
-"""The closed-loop study's numbers, files and figures, and the ``cranectl mpc`` verb.
+"""The closed-loop study's numbers, files and figures (the verb is :mod:`cranectl.cli.mpc`).
 
 Scenario metrics (beside :func:`cranectl.analysis.metrics.compute_metrics`):
 

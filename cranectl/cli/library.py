@@ -16,10 +16,10 @@ from pathlib import Path
 
 from ..errors import EXIT_OCP_FAILED, EXIT_OK, ProblemError
 from ..io import INTERRUPTS
-from .engine import EngineOptions, ProgressBar
-from .library import SOLVED, STORE, parse_grid, run_library, summary
-from .library_check import check_library, check_markdown
-from .library_commands import Library
+from ..studies.engine import EngineOptions, ProgressBar
+from ..studies.library.build import SOLVED, STORE, parse_grid, run_library, summary
+from ..studies.library.check import check_library, check_markdown
+from ..studies.library.read import Library
 
 
 def _options(args: argparse.Namespace) -> EngineOptions:

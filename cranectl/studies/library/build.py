@@ -35,9 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.metrics import DEFINITIONS
-from ..errors import CraneError, OCPError, ProblemError
-from .engine import EngineOptions, ProblemSource, TaskFailure, run_tasks, worker_cached
+from ...analysis.metrics import DEFINITIONS
+from ...errors import CraneError, OCPError, ProblemError
+from ..engine import EngineOptions, ProblemSource, TaskFailure, run_tasks, worker_cached
 
 STORE = "library.zarr"
 #: Metric name suffix -> unit (the metrics' own naming rule).
@@ -142,7 +142,7 @@ def solve_manoeuvre(source: ProblemSource, overrides: tuple[str, ...]) -> dict:
     values are NLP parameters, no rebuild) and solved cold, so a point's result does not
     depend on which points the worker solved before it.
     """
-    from ..optimal import Optimizer
+    from ...optimal import Optimizer
 
     optimizer = worker_cached(
         "optimizer", source.key, lambda: Optimizer(source.load(), verbose=False, threads=1)

@@ -22,12 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import OCPError, ProblemError
-from ..optimal import hold_duration
-from ..problem import Problem, bind
-from ..simulation import SupplyProgram, Trajectory, run_program, simulator_for
-from .engine import ProblemSource
-from .library import SOLVED, load
+from ...errors import OCPError, ProblemError
+from ...optimal import hold_duration
+from ...problem import Problem, bind
+from ...simulation import SupplyProgram, Trajectory, run_program, simulator_for
+from ..engine import ProblemSource
+from .build import SOLVED, load
 
 #: The breakpoint table's column header, with units.
 HEADER = "time [s],f1 [Hz],f2 [Hz]"
