@@ -6,16 +6,11 @@ import numpy as np
 import pytest
 from conftest import paper_problem
 
+from cranectl.model.wind import generalised_force
 from cranectl.problem import bind
 from cranectl.problem.mpc_schema import Gust, Sensor, Sensors
 from cranectl.simulation import simulate
-from cranectl.simulation.plant import (
-    Plant,
-    disturbed_functions,
-    generalised_disturbance,
-    gust_force,
-    plant_problem,
-)
+from cranectl.simulation.plant import Plant, gust_force, plant_problem
 from cranectl.simulation.sensing import SENSOR_NAMES, SensorNoise
 
 
@@ -28,7 +23,7 @@ def test_wind_enters_by_virtual_work(paper):
     q = np.array([0.01, 300.0, 0.2, 0.19, 40.3, 20.0])  # swung out and lagging
     d = np.array([120.0, 650.0, 900.0])
     qs, ps, ds = ca.SX.sym("q", 6), ca.SX.sym("p", setup.p.size), ca.SX.sym("d", 3)
-    Q_of = ca.Function("Q", [qs, ps, ds], [generalised_disturbance(qs, ps, ds)])
+    Q_of = ca.Function("Q", [qs, ps, ds], [generalised_force(qs, setup.model.params(ps), ds)])
     Q = np.array(Q_of(q, setup.p, d)).ravel()
     np.testing.assert_allclose(Q, [0, 0, 900.0, q[4] * 650.0, 120.0, 0], atol=1e-9)
 
@@ -36,7 +31,7 @@ def test_wind_enters_by_virtual_work(paper):
 def test_tangential_force_accelerates_the_load_at_rest(paper):
     """At rest under the boom tip (ν = 0) the load's slew row is decoupled: ψ̈ = F_t/(m x)."""
     setup = bind(paper_problem("initial.state=static"))
-    f_d, _ = disturbed_functions(setup.model)
+    f_d = setup.model.f_disturbed
     x = setup.x0
     a0 = np.array(f_d(x, setup.f0, setup.p, [0, 0, 0])).ravel()
     a1 = np.array(f_d(x, setup.f0, setup.p, [0, 650.0, 0])).ravel()

@@ -31,9 +31,9 @@ import casadi as ca
 import numpy as np
 
 from ..model import PARAMETERS, CraneModel
+from ..model.wind import DISTURBANCES
 from ..optimal.coordinates import from_model, state_scale, to_model
 from ..problem.mpc_schema import Estimator, Sensors
-from ..simulation.plant import DISTURBANCES, disturbed_functions
 from ..simulation.sensing import SENSOR_NAMES, measurement_function
 from ..simulation.simulator import call_with_arrays
 
@@ -111,7 +111,7 @@ class Ekf:
         self._build(model)
 
     def _build(self, model: CraneModel) -> None:
-        f_d, _ = disturbed_functions(model)
+        f_d = model.f_disturbed
         h = measurement_function(model)
         z, f, w = ca.SX.sym("z", N_Z), ca.SX.sym("f", 2), ca.SX.sym("w", 2)
         p = ca.SX.sym("p", len(PARAMETERS))

@@ -4,7 +4,7 @@ The state is the OCP's (rope-stretch coordinates, :mod:`cranectl.optimal.coordin
 the time since the horizon's start, ``Y = (y(x), f₁, f₂, τ)`` with ``τ̇ = 1``; the controls
 are the reference rates ``w = ḟ`` (as in the open-loop OCP) and one slack ``σ ≥ 0`` that
 softens the path rows. The disturbance estimate ``d = (F_r, F_t, M_d)`` is held over the
-horizon (:mod:`cranectl.simulation.plant`: ``M q̈ = rhs + Jᵀ F + e_φ M_d``), which makes the
+horizon (:mod:`cranectl.model.wind`: ``M q̈ = rhs + Jᵀ F + e_φ M_d``), which makes the
 controller offset-free. References enter as knot values on the horizon's grid,
 ``r(τ) = Σ_k r_k Λ(τ/h − k)`` with the hat function ``Λ(s) = max(0, 1 − |s|)``.
 
@@ -29,10 +29,10 @@ import casadi as ca
 import numpy as np
 
 from ..model import PARAMETERS, drives
+from ..model.wind import DISTURBANCES
 from ..optimal.coordinates import defect_scale, from_model, rope_of, state_scale, to_model
 from ..problem import Problem, Setup
 from ..problem.mpc_schema import Mpc
-from ..simulation.plant import DISTURBANCES, disturbed_functions
 from ..transcription import OCP, Collocation, Guess
 
 #: Reference signals of the knots in ``P``, in order.
@@ -95,8 +95,7 @@ def build_mpc_ocp(
     p, X_init, d, knots = layout.split(P)
     X, Xdot = to_model(Y[:14], rope), to_model(Ydot[:14], rope)
     x, f = X[:12], X[12:14]
-    _, mass_rhs = disturbed_functions(model)
-    M, rhs = mass_rhs(x, f, p, d)
+    M, rhs = model.mass_rhs_disturbed(x, f, p, d)
     T_y = ca.jacobian(X, Y[:14])
     E = ca.diagcat(ca.SX.eye(6), ca.mtimes(M, T_y[6:12, 6:12]), ca.SX.eye(3))
     F = ca.vertcat(Y[6:12], rhs, w[:2], 1)

@@ -18,9 +18,10 @@ import functools
 
 import casadi as ca
 
-from . import drives, energies
+from . import drives, energies, wind
 from .lagrange import mass_matrix_form
 from .options import ModelOptions
+from .protocol import NamedLayout
 
 MODEL_PARAMETERS = energies.CRANE_PARAMETERS + ("eps_nu", "w_M0")
 PARAMETERS = (
@@ -29,6 +30,8 @@ PARAMETERS = (
     + tuple(f"{k}2" for k in drives.DRIVE_PARAMETERS)
 )
 STATES = energies.COORDINATES + tuple(f"{c}_dot" for c in energies.COORDINATES)
+#: The inputs: converter supply frequencies of the slewing and the hoist motor [Hz].
+INPUTS = ("f1", "f2")
 
 #: Named signals of :attr:`CraneModel.outputs`, in order.
 OUTPUTS = (
@@ -40,10 +43,14 @@ OUTPUTS = (
 )
 
 
-class CraneModel:
-    """Equations of motion derived from the energies, as CasADi Functions.
+class CraneModel(NamedLayout):
+    """The full model (the paper's 6 DOF, elastic drives, Kloss motors) as CasADi Functions.
 
-    Use :func:`build_model` (cached) rather than the constructor.
+    Use :func:`build_model` (cached) rather than the constructor. It implements
+    :class:`~.protocol.CraneModelProtocol`: the layout is :attr:`state_names` (``q`` then
+    ``q̇``, groups ``q`` and ``qd``), :attr:`input_names`, :attr:`parameter_names`,
+    :attr:`disturbance_names`, read by name through :meth:`state`, :meth:`params`,
+    :meth:`index`.
 
     Attributes
     ----------
@@ -61,14 +68,23 @@ class CraneModel:
         ``(x[12], f_supply[2], p) -> (M[6x6], rhs[6])``: the converter-fed model in
         mass-matrix form ``M q̈ = rhs`` (the same equations as ``f``, without the
         symbolic solve), for implicit transcriptions.
+    f_disturbed : casadi.Function
+        ``(x[12], f_supply[2], p, d[3]) -> xdot[12]``: ``M q̈ = rhs + Jᵀ F + e_φ M_d`` with
+        wind on the load by virtual work (:mod:`.wind`).
+    mass_rhs_disturbed : casadi.Function
+        ``(x[12], f_supply[2], p, d[3]) -> (M[6x6], rhs[6] + Q_w)``.
     sway : casadi.Function
         ``(x[12], p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``, the cheap sway signals for the optimiser.
     energy, rayleigh, input_power : casadi.Function
         ``T + P``; ``R``; ``Q·q̇`` (power of drive torques and resistance).
     """
 
+    kind = "full"
     parameter_names = PARAMETERS
     state_names = STATES
+    state_groups = {"q": STATES[:6], "qd": STATES[6:]}
+    input_names = INPUTS
+    disturbance_names = wind.DISTURBANCES
     output_names = OUTPUTS
 
     def __init__(self, options: ModelOptions):
@@ -112,6 +128,7 @@ class CraneModel:
             ["x", "f_supply", "p"],
             ["M", "rhs"],
         )
+        self._disturbed(x, fs, p, ps, eom.M, mass_rhs_torque.call([x, torques, p])[1])
         self.energy = ca.Function("energy", [x, p], [T + P], ["x", "p"], ["E"])
         self.rayleigh = ca.Function("rayleigh", [x, p], [R], ["x", "p"], ["R"])
         self.input_power = ca.Function(
@@ -131,6 +148,19 @@ class CraneModel:
             [self._signals(q, qd, qdd, tau, ps, T + P)],
             ["x", "tau", "p"],
             ["y"],
+        )
+
+    def _disturbed(self, x, fs, p, ps, M, rhs) -> None:
+        """``f_disturbed`` and ``mass_rhs_disturbed`` (see the class docstring)."""
+        d = ca.SX.sym("d", len(wind.DISTURBANCES))
+        rhs_d = rhs + wind.generalised_force(x[: len(energies.COORDINATES)], ps, d)
+        qd = x[len(energies.COORDINATES) :]
+        names = ["x", "f_supply", "p", "d"]
+        self.f_disturbed = ca.Function(
+            "f_disturbed", [x, fs, p, d], [ca.vertcat(qd, ca.solve(M, rhs_d))], names, ["xdot"]
+        )
+        self.mass_rhs_disturbed = ca.Function(
+            "mass_rhs_disturbed", [x, fs, p, d], [M, rhs_d], names, ["M", "rhs"]
         )
 
     @staticmethod

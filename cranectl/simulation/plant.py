@@ -1,26 +1,14 @@
-r"""The simulated crane of a closed loop: true parameters, wind on the load, one sample a step.
+"""The simulated crane of a closed loop: true parameters, wind on the load, one sample a step.
 
-Wind enters by virtual work through the load's position. In the cylindrical coordinates of
-the kinetic energy (load radius ``x``, slew angle ``ψ``, depth ``y = u cos ν``) the load is at
-
-.. math:: \mathbf r(q) = (x\cos\psi,\; x\sin\psi,\; -y(q)),
-
-and a force ``F = F_r e_r + F_t e_t`` (radial and tangential at the load) does the work
-``δW = F·J(q) δq`` with ``J = ∂r/∂q``, so the generalised force is :math:`Q_w = J^\top F`
-(here ``Q_ψ = x F_t``, ``Q_x = F_r``). A disturbance torque ``M_d`` on the column (the
-estimator's offset state; zero in a plant unless a test sets it) adds ``Q_φ = M_d``. With
-the model's mass-matrix form ``M q̈ = rhs`` the disturbed dynamics are
-
-.. math:: M(q)\,\ddot q = \mathrm{rhs}(x, f_s, p) + J^\top(q) F + e_\varphi M_d .
-
-:class:`Plant` advances the crane one sample at a time under given reference rates, with
-CasADi's integrator, and records its motion as a :class:`~.trajectory.Trajectory`.
+Wind enters by virtual work through the load's position: the model's ``f_disturbed``
+(:mod:`cranectl.model.wind`). :class:`Plant` advances the crane one sample at a time under
+given reference rates, with CasADi's integrator, and records its motion as a
+:class:`~.trajectory.Trajectory`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 from collections.abc import Callable
 
 import casadi as ca
@@ -28,13 +16,14 @@ import numpy as np
 
 from ..model import PARAMETERS, CraneModel, energies
 from ..model.drives import SlipCompensation
+from ..model.wind import DISTURBANCES as _DISTURBANCES
 from ..problem import Problem
 from ..problem.mpc_schema import Gust, Wind
 from .simulator import call_with_arrays, signals_function
 from .trajectory import Trajectory
 
-#: The disturbance vector ``d``: wind on the load (radial, tangential) and a column torque.
-DISTURBANCES = ("F_r", "F_t", "M_d")
+#: The disturbance names (the model's ``disturbance_names``), kept for callers of the old place.
+DISTURBANCES = _DISTURBANCES
 
 
 def plant_problem(problem: Problem) -> Problem:
@@ -79,33 +68,10 @@ def wind_disturbance(wind: Wind | None) -> Callable[[np.ndarray], np.ndarray]:
     return d
 
 
-def generalised_disturbance(q, p, d):
-    r"""``Q = Jᵀ(q) F + e_φ M_d`` (see the module docstring), as a CasADi expression."""
-    ps = {name: p[k] for k, name in enumerate(PARAMETERS)}
-    psi, x_load = q[3], q[4]
-    position = ca.vertcat(
-        x_load * ca.cos(psi), x_load * ca.sin(psi), -energies.vertical_coordinate(q, ps)
-    )
-    e_r = ca.vertcat(ca.cos(psi), ca.sin(psi), 0)
-    e_t = ca.vertcat(-ca.sin(psi), ca.cos(psi), 0)
-    F = d[0] * e_r + d[1] * e_t
-    Q = ca.mtimes(ca.jacobian(position, q).T, F)
-    return Q + ca.vertcat(0, 0, d[2], 0, 0, 0)
-
-
-@functools.lru_cache(maxsize=8)
 def disturbed_functions(model: CraneModel) -> tuple[ca.Function, ca.Function]:
-    """``f_d(x, f_s, p, d) -> ẋ`` and ``mass_rhs_d(x, f_s, p, d) -> (M, rhs + Q)``."""
-    x = ca.SX.sym("x", 12)
-    fs = ca.SX.sym("f_supply", 2)
-    p = ca.SX.sym("p", len(PARAMETERS))
-    d = ca.SX.sym("d", len(DISTURBANCES))
-    M, rhs = model.mass_rhs(x, fs, p)
-    rhs = rhs + generalised_disturbance(x[:6], p, d)
-    names = ["x", "f_supply", "p", "d"]
-    f_d = ca.Function("f_d", [x, fs, p, d], [ca.vertcat(x[6:], ca.solve(M, rhs))], names, ["xdot"])
-    mass_rhs = ca.Function("mass_rhs_d", [x, fs, p, d], [M, rhs], names, ["M", "rhs"])
-    return f_d, mass_rhs
+    """``(model.f_disturbed, model.mass_rhs_disturbed)``: kept for callers of the old place
+    (the physics moved to :mod:`cranectl.model.wind`); use the model's attributes."""
+    return model.f_disturbed, model.mass_rhs_disturbed
 
 
 class Plant:
@@ -144,7 +110,7 @@ class Plant:
         self.sample_time, self.substeps = float(sample_time), int(substeps)
         self.disturbance = disturbance or wind_disturbance(None)
         self.compensated = any(c is not None for c in compensation)
-        f_d, _ = disturbed_functions(model)
+        f_d = model.f_disturbed
         nX = 16 if self.compensated else 14
         X, u = ca.SX.sym("X", nX), ca.SX.sym("u", 2 + len(DISTURBANCES))
         ps = ca.SX.sym("p", len(PARAMETERS))
