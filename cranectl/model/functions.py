@@ -121,14 +121,11 @@ class CraneModel(NamedLayout):
         # M q̈ = rhs with the drives closed, for optimisers that keep M q̈ = rhs as an implicit
         # equation instead of differentiating the symbolic M⁻¹ rhs of f twice.
         mass_rhs_torque = ca.Function("mass_rhs_torque", [x, tau, p], [eom.M, eom.rhs])
+        M, rhs = mass_rhs_torque.call([x, torques, p])
         self.mass_rhs = ca.Function(
-            "mass_rhs",
-            [x, fs, p],
-            mass_rhs_torque.call([x, torques, p]),
-            ["x", "f_supply", "p"],
-            ["M", "rhs"],
+            "mass_rhs", [x, fs, p], [M, rhs], ["x", "f_supply", "p"], ["M", "rhs"]
         )
-        self._disturbed(x, fs, p, ps, eom.M, mass_rhs_torque.call([x, torques, p])[1])
+        self._disturbed(x, fs, p, ps, M, rhs)
         self.energy = ca.Function("energy", [x, p], [T + P], ["x", "p"], ["E"])
         self.rayleigh = ca.Function("rayleigh", [x, p], [R], ["x", "p"], ["R"])
         self.input_power = ca.Function(
