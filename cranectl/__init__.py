@@ -9,7 +9,8 @@ The public API::
     comparison = compare(problem)                # DOL vs linear ramp vs optimal
 
 The subpackages are the layers (README, "Architecture"); every import points down:
-``studies -> optimal -> transcription -> analysis -> simulation -> problem -> model``.
+``cli -> studies -> control -> optimal -> transcription -> analysis -> simulation -> problem
+-> model``.
 """
 
 from __future__ import annotations

@@ -89,7 +89,7 @@ def test_sweep_resumes_without_recomputing_finished_points(tmp_path):
         times,
         tmp_path,
         jobs=1,
-        progress=lambda k, n, p: seen.append((p["final_time_s"], p.get("reused", False))),
+        progress=lambda p: seen.append((p["final_time_s"], p.get("reused", False))),
     )
     assert kept.read_bytes() == kept_bytes
     assert sorted(seen) == [(times[0], True), (times[1], False)]

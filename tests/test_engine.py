@@ -8,11 +8,11 @@ import signal
 import pytest
 from conftest import PAPER, paper_problem
 
+from cranectl.cli.console import ProgressBar
 from cranectl.errors import ProblemError
 from cranectl.studies.engine import (
     EngineOptions,
     ProblemSource,
-    ProgressBar,
     TaskFailure,
     fingerprint,
     run_tasks,

@@ -13,6 +13,7 @@ from conftest import PAPER, paper_problem
 
 import cranectl
 from cranectl import cli, compiled
+from cranectl.cli import verbs
 from cranectl.errors import EXIT_BAD_INPUT, EXIT_OCP_FAILED, EXIT_OK, EXIT_OUT_OF_TOLERANCE
 from cranectl.optimal import feasibility
 from cranectl.studies import sweep
@@ -151,5 +152,5 @@ def test_a_sweep_without_a_solved_point_says_infeasible_and_exits_4(tmp_path, mo
     assert "error: the optimal start-up is infeasible at every final time of 6:8:2" in err
     assert (tmp_path / "sweep.md").read_text().count("| infeasible |") == 2
     stream = io.StringIO()
-    sweep.text_progress(stream)(1, 2, points[0])
+    verbs.sweep_progress(False, stream)({**points[0], "total": 2})
     assert "optimal: infeasible" in stream.getvalue()

@@ -9,14 +9,14 @@ import pytest
 from conftest import PAPER
 
 from cranectl.errors import ProblemError
-from cranectl.studies.robustness import parse_range, perturbed
+from cranectl.studies.robustness import parse_errors, perturbed
 
 
 def test_range_parser_and_perturbation():
-    assert list(parse_range("-0.2:0.2:3", "--rope-error")) == pytest.approx([-0.2, 0.0, 0.2])
+    assert list(parse_errors("-0.2:0.2:3", "--rope-error")) == pytest.approx([-0.2, 0.0, 0.2])
     for bad in ("-0.2:0.2", "a:b:c", "0.2:-0.2:3", "-1:0:2"):
         with pytest.raises(ProblemError, match="--rope-error"):
-            parse_range(bad, "--rope-error")
+            parse_errors(bad, "--rope-error")
     from conftest import paper_problem
 
     p = paper_problem()

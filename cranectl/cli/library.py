@@ -1,55 +1,48 @@
-"""The bodies of the ``library``, ``library-check`` and ``library-export`` verbs.
+"""The ``library``, ``library-check`` and ``library-export`` verbs: ``args`` in, exit code out.
 
-:mod:`cranectl.cli` declares the verbs and calls these with the parsed arguments, its
-``Outputs`` class (atomic publishing) and its ``say`` (quiet-aware printing); they return
-the exit code. Kept here so that the command line module stays short; it imports this
-module only when one of these verbs runs.
+:mod:`.parser` imports this module only when one of these verbs runs (it loads xarray).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 from ..errors import EXIT_OCP_FAILED, EXIT_OK, ProblemError
 from ..io import INTERRUPTS
-from ..studies.engine import EngineOptions, ProgressBar
+from ..studies.engine import EngineOptions
 from ..studies.library.build import SOLVED, STORE, parse_grid, run_library, summary
 from ..studies.library.check import check_library, check_markdown
 from ..studies.library.read import Library
+from .console import bar_callback, say
+from .outputs import Outputs
 
 
-def _options(args: argparse.Namespace) -> EngineOptions:
+def engine_options(args: argparse.Namespace) -> EngineOptions:
+    """``--jobs``, ``--scheduler`` -> where a study's tasks run."""
     if args.jobs is not None and args.jobs < 1:
         raise ProblemError("--jobs", f"is {args.jobs}; need at least 1 worker")
-    return EngineOptions(scheduler=args.scheduler, jobs=args.jobs)
+    return EngineOptions(scheduler=getattr(args, "scheduler", None), jobs=args.jobs)
 
 
 def _bar(args: argparse.Namespace) -> Callable[[dict], None] | None:
-    """Progress callback drawing the engine's bar (none with ``--quiet``)."""
-    if args.quiet:
-        return None
-    bar: list[ProgressBar] = []
+    """Progress of library points and check samples (none with ``--quiet``)."""
 
-    def show(entry: dict) -> None:
-        if not bar:
-            bar.append(ProgressBar(entry["total"], sys.stderr))
-        status = entry.get("status", "")
-        note = f"{entry.get('manoeuvre', '')} {status}".strip() if not entry.get("reused") else ""
-        bar[0].update(
-            failed=status not in (SOLVED, "simulated"), reused=bool(entry.get("reused")), note=note
-        )
+    def note(entry: dict) -> str:
+        if entry.get("reused"):
+            return ""
+        return f"{entry.get('manoeuvre', '')} {entry.get('status', '')}".strip()
 
-    return show
+    failed = lambda entry: entry.get("status", "") not in (SOLVED, "simulated")  # noqa: E731
+    return bar_callback(args.quiet, failed, note)
 
 
-def library_command(args: argparse.Namespace, outputs: type, say: Callable) -> int:
+def library_command(args: argparse.Namespace) -> int:
     """``cranectl library``: compute (or resume) the library in ``--out``."""
     axes = parse_grid(args.grid)
-    out = outputs(args.out)
+    out = Outputs(args.out)
     store = Path(args.out) / STORE
     INTERRUPTS.note = lambda: (
         f"{store} keeps the finished points (a rerun resumes); nothing else was written"
@@ -57,7 +50,7 @@ def library_command(args: argparse.Namespace, outputs: type, say: Callable) -> i
         else "nothing was written"
     )
     ds = run_library(
-        args.problem, args.set, axes, args.out, braking=args.braking, options=_options(args),
+        args.problem, args.set, axes, args.out, braking=args.braking, options=engine_options(args),
         progress=_bar(args), announce=None if args.quiet else lambda text: say(args, text),
     )  # fmt: skip
     info = summary(ds)
@@ -71,14 +64,14 @@ def library_command(args: argparse.Namespace, outputs: type, say: Callable) -> i
     return EXIT_OK if solved else EXIT_OCP_FAILED
 
 
-def check_command(args: argparse.Namespace, outputs: type, say: Callable) -> int:
+def check_command(args: argparse.Namespace) -> int:
     """``cranectl library-check``: interpolated commands re-simulated at random cranes."""
     if args.samples < 1:
         raise ProblemError("--samples", f"is {args.samples}; need at least 1")
     library = Library.open(args.library)
-    out = outputs(args.out or args.library)
+    out = Outputs(args.out or args.library)
     report = check_library(
-        library, args.samples, args.seed, _options(args), progress=_bar(args),
+        library, args.samples, args.seed, engine_options(args), progress=_bar(args),
         announce=None if args.quiet else lambda text: say(args, text),
     )  # fmt: skip
     out.json("check.json", report)
@@ -103,12 +96,12 @@ def parse_at(items: list[str]) -> dict[str, float]:
     return point
 
 
-def export_command(args: argparse.Namespace, outputs: type, say: Callable) -> int:
+def export_command(args: argparse.Namespace) -> int:
     """``cranectl library-export``: a crane's commands as drive breakpoint tables (CSV)."""
     library = Library.open(args.library)
     point = parse_at(args.at)
     names = [args.manoeuvre] if args.manoeuvre else list(library.manoeuvres)
-    out = outputs(args.out)
+    out = Outputs(args.out)
     for name in names:
         commands = library.commands(name, **point)
         out.text(f"breakpoints_{name}.csv", commands.table())

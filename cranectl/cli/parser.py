@@ -177,7 +177,7 @@ def _add_other_verbs(sub) -> None:
         default="-0.5:0.5:11",
         help="load-mass errors as fractions of the nominal (default -0.5:0.5:11)",
     )
-    rob.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    _engine_arguments(rob)
     rob.add_argument("--quiet", action="store_true", help="no progress")
     rob.set_defaults(run=cmd_robustness)
 

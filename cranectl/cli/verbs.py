@@ -7,11 +7,12 @@ Each loads its problem, runs its study and publishes its files through
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from .. import errors
 from ..io import INTERRUPTS
+from .console import bar_callback
+from .console import say as _say
 from .outputs import Outputs
 
 
@@ -100,26 +101,27 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ..analysis.plots import build_front_figure, build_trade_off_figure
     from ..studies.compare import LABELS
+    from ..studies.ranges import parse_values
     from ..studies.sweep import (
         dominance,
         interrupted_note,
         no_solution_message,
         pareto_fronts,
-        parse_times,
         run_sweep,
         solved_count,
         sweep_markdown,
-        text_progress,
         trade_off_rows,
     )
+    from .library import engine_options
 
-    times = parse_times(args.final_time)
+    times = parse_values(args.final_time, "--final-time", above=0.0)
+    options = engine_options(args)
     out = Outputs(args.out)
     INTERRUPTS.note = lambda: interrupted_note(Path(args.out) / "points")
-    progress = None if args.quiet else text_progress()
     points = run_sweep(
-        args.problem, args.set, times, args.out, jobs=args.jobs, progress=progress,
-        scheduler=args.scheduler, announce=None if args.quiet else lambda t: _say(args, t),
+        args.problem, args.set, times, args.out, jobs=options.jobs,
+        progress=sweep_progress(args.quiet), scheduler=options.scheduler,
+        announce=None if args.quiet else lambda t: _say(args, t),
     )  # fmt: skip
     fronts = pareto_fronts(points)
     check = dominance(fronts)
@@ -137,27 +139,40 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return errors.EXIT_OK
 
 
+def sweep_progress(quiet: bool, stream=None):
+    """The progress bar fed by sweep points (none with ``--quiet``)."""
+    from ..studies.sweep import succeeded
+
+    def note(point: dict) -> str:
+        state = "reused" if point.get("reused") else point["optimal"].get("status")
+        return f"T = {point['final_time_s']:6.2f} s  optimal: {state}"
+
+    return bar_callback(quiet, lambda p: not succeeded(p["optimal"]), note, stream)
+
+
 def cmd_robustness(args: argparse.Namespace) -> int:
     from ..analysis.plots import build_robustness_figure
     from ..problem import load_problem
     from ..studies.compare import LABELS
-    from ..studies.robustness import parse_range, robustness_markdown, run_robustness
+    from ..studies.robustness import parse_errors, robustness_markdown, run_robustness
+    from .library import engine_options
 
     errors_by = {}
     if args.rope_error:
-        errors_by["rope_length"] = parse_range(args.rope_error, "--rope-error")
+        errors_by["rope_length"] = parse_errors(args.rope_error, "--rope-error")
     if args.mass_error:
-        errors_by["mass"] = parse_range(args.mass_error, "--mass-error")
+        errors_by["mass"] = parse_errors(args.mass_error, "--mass-error")
+    options = engine_options(args)
     problem = load_problem(args.problem, args.set)
     out = Outputs(args.out)
     _say(args, f"{problem.name}: solving the nominal optimal control problem ...")
-
-    def progress(k: int, total: int, what: str) -> None:
-        if not args.quiet:
-            bar = "#" * int(20 * k / total)
-            print(f"[{bar:<20s}] {k}/{total}  {what}", file=sys.stderr, flush=True)
-
-    data = run_robustness(problem, errors_by, jobs=args.jobs, progress=progress)
+    progress = bar_callback(
+        args.quiet, lambda e: False, lambda e: f"{e['perturbation']} {e['error']:+.3f}"
+    )
+    data = run_robustness(
+        problem, errors_by, options, progress,
+        announce=None if args.quiet else lambda t: _say(args, t),
+    )  # fmt: skip
     out.json("robustness.json", data)
     out.text("robustness.md", robustness_markdown(data))
     out.figures({"robustness": build_robustness_figure(data, LABELS)})
@@ -203,17 +218,12 @@ def _say_to(args: argparse.Namespace):
     return lambda text: _say(args, text)
 
 
-def _say(args: argparse.Namespace, text: str) -> None:
-    if not getattr(args, "quiet", False):
-        print(text)
-
-
 def library_verb(name: str):
     """A verb of :mod:`cranectl.cli.library` (imported when it runs)."""
 
     def run(args: argparse.Namespace) -> int:
-        from . import library as library_cli
+        from . import library
 
-        return getattr(library_cli, name)(args, Outputs, _say)
+        return getattr(library, name)(args)
 
     return run

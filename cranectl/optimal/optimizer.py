@@ -3,7 +3,7 @@
 Nobody sees the collocation polynomials: the optimal converter references are fed to the
 frequency-converter-fed Kloss motors and integrated with IDAS, continued for a hold phase
 with the final references held, and every reported number is computed from that
-re-simulation by :mod:`cranectl.metrics`.
+re-simulation by :mod:`cranectl.analysis.metrics`.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ class OptimalResult:
     trajectory
         IDAS re-simulation of the optimal references, manoeuvre plus hold.
     metrics
-        :func:`cranectl.metrics.compute_metrics` of ``trajectory``.
+        :func:`cranectl.analysis.metrics.compute_metrics` of ``trajectory``.
     final_time
         Duration of the manoeuvre [s] (the hold starts here).
     solution

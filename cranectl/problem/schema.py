@@ -329,7 +329,8 @@ class Problem:
         return 2 * math.pi * math.sqrt(self.initial.u0 / self.crane.g)
 
     def replace(self, **changes: Any) -> Problem:
-        """A copy with whole sections replaced (see :func:`with_overrides` for dotted keys)."""
+        """A copy with whole sections replaced (dotted keys, ``crane.m=3000``, are
+        :func:`~cranectl.problem.load_problem`'s ``overrides``, checked by the schema)."""
         return dataclasses.replace(self, **changes)
 
 

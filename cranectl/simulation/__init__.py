@@ -5,11 +5,11 @@ Layer rule: may import :mod:`cranectl.problem`, :mod:`cranectl.model` and the le
 
 from .programs import SupplyProgram, TorqueProgram
 from .run import output_grid, run_program, simulate, simulator_for, with_steady
-from .simulator import METHODS, Simulator
+from .simulator import INTEGRATORS, Simulator
 from .trajectory import Trajectory
 
 __all__ = [
-    "METHODS",
+    "INTEGRATORS",
     "Simulator",
     "SupplyProgram",
     "TorqueProgram",

@@ -23,7 +23,7 @@ from ..model.drives import SlipCompensation
 from .programs import SupplyProgram, TorqueProgram
 from .trajectory import Trajectory
 
-METHODS = ("idas", "cvodes")
+INTEGRATORS = ("idas", "cvodes")
 
 
 class Simulator:
@@ -72,8 +72,8 @@ class Simulator:
         compensation: tuple[SlipCompensation | None, SlipCompensation | None] = (None, None),
         compile_outputs: bool = False,
     ):
-        if method not in METHODS:
-            raise ProblemError("simulation.method", f"is {method!r}; expected one of {METHODS}")
+        if method not in INTEGRATORS:
+            raise ProblemError("simulation.method", f"is {method!r}; expected one of {INTEGRATORS}")
         self.model, self.t_grid, self.method = model, np.asarray(t_grid, float), method
         self.drive = drive
         self.compensation = tuple(compensation)

@@ -120,14 +120,14 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
             "is 'cycle'; compare covers 'startup' and 'braking' (a rest-to-rest cycle has no "
             "direct-on-line or single-ramp counterpart): use cranectl optimize",
         )
-    opt = Optimizer(problem, verbose=verbose, compile=compile).solve()
-    T = opt.final_time
-    trajectories, metrics, rope = run_baselines(bind(problem), opt.trajectory.t, T)
-    trajectories["optimal"], metrics["optimal"] = opt.trajectory, opt.metrics
+    result = Optimizer(problem, verbose=verbose, compile=compile).solve()
+    T = result.final_time  # the solved manoeuvre time (problem.optimal.final_time: its bound)
+    trajectories, metrics, rope = run_baselines(bind(problem), result.trajectory.t, T)
+    trajectories["optimal"], metrics["optimal"] = result.trajectory, result.metrics
     if problem.optimal.robust is not None:
         robust = RobustOptimizer(
-            problem, verbose=verbose, compile=compile, nominal=opt.solution
+            problem, verbose=verbose, compile=compile, nominal=result.solution
         ).solve()
         trajectories["robust_optimal"] = robust.trajectory
         metrics["robust_optimal"] = robust.metrics
-    return Comparison(trajectories, metrics, T, opt, rope)
+    return Comparison(trajectories, metrics, T, result, rope)

@@ -27,15 +27,13 @@ import hashlib
 import json
 import logging
 import os
-import sys
-import time
 import uuid
 import warnings
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import yaml
 
@@ -283,47 +281,6 @@ def _describe(client, local: bool) -> str:
     services = client.scheduler_info().get("services", {})
     shown = "dashboard" in services and (_has_dashboard() or not local)
     return f"{text}; dashboard {client.dashboard_link}" if shown else text
-
-
-class ProgressBar:
-    """A progress bar on the terminal: done / total, failures, ETA.
-
-    On a terminal the bar is redrawn in place; otherwise (a log file) one line per update.
-    The ETA extrapolates the rate of the tasks computed in this run (``reused`` ones, found
-    on disk, do not count).
-    """
-
-    def __init__(self, total: int, stream: TextIO = sys.stderr, width: int = 24):
-        self.total, self.stream, self.width = total, stream, width
-        self.done = self.failed = self.reused = 0
-        self.start = time.perf_counter()
-        self.tty = bool(getattr(stream, "isatty", lambda: False)())
-
-    def update(self, failed: bool = False, reused: bool = False, note: str = "") -> None:
-        """Count one finished task and redraw."""
-        self.done += 1
-        self.failed += failed
-        self.reused += reused
-        self.stream.write(("\r" if self.tty else "") + self.line(note) + ("" if self.tty else "\n"))
-        if self.tty and self.done == self.total:
-            self.stream.write("\n")
-        self.stream.flush()
-
-    def line(self, note: str = "") -> str:
-        fill = int(self.width * self.done / max(self.total, 1))
-        text = f"[{'#' * fill:<{self.width}s}] {self.done}/{self.total}"
-        text += f", {self.failed} failed" if self.failed else ""
-        computed = self.done - self.reused
-        if computed and self.done < self.total:
-            rate = (time.perf_counter() - self.start) / computed
-            text += f", ETA {_duration(rate * (self.total - self.done))}"
-        text += f"  {note}" if note else ""
-        return f"{text:<100s}" if self.tty else text
-
-
-def _duration(seconds: float) -> str:
-    minutes, s = divmod(int(round(seconds)), 60)
-    return f"{minutes}m{s:02d}s" if minutes else f"{s}s"
 
 
 def dask_setup(worker) -> None:

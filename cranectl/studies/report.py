@@ -2,7 +2,6 @@
 
 Everything printed comes from :class:`cranectl.studies.compare.Comparison` (that is, from
 the re-simulated trajectories through :mod:`cranectl.analysis.metrics`); definitions come
-from ..analysis.commandability import commandability
 from :data:`cranectl.analysis.metrics.DEFINITIONS`. The words and units are
 :mod:`.report_content`, the layouts :mod:`.report_md` and :mod:`.report_html`.
 """

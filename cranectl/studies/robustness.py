@@ -4,50 +4,42 @@ Every strategy of ``compare`` (the optimal references and each baseline's progra
 computed once for the nominal crane, then simulated unchanged on cranes whose rope length
 (``initial.u0``) or load mass (``crane.m``) is off by a fraction ``e``; each run starts
 from that crane's own initial state and is measured against that crane's own steady motion.
-The cranes are independent, so they run in parallel worker processes.
+The cranes are independent tasks on the Dask engine (:mod:`cranectl.studies.engine`: a local
+cluster, or ``--scheduler``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, wait
 
 import numpy as np
 
 from ..analysis import fronts
 from ..analysis.metrics import compute_metrics
-from ..errors import ProblemError
+from ..errors import CraneError, ProblemError
 from ..optimal import Optimizer
 from ..optimal.robust import RobustOptimizer
 from ..problem import Problem, bind
 from ..simulation import SupplyProgram, run_program, simulator_for
 from ..simulation.strategies import Strategy, baseline_strategies, design_rope_length
 from .compare import LABELS
-from .pool import process_pool
+from .engine import EngineOptions, TaskFailure, run_tasks
+from .ranges import parse_values
 
-#: Perturbed parameter -> (section, key) in the problem.
-PARAMETERS = {"rope_length": ("initial", "u0"), "mass": ("crane", "m")}
-
-
-def parse_range(text: str, option: str) -> np.ndarray:
-    """``START:STOP:COUNT`` -> ``COUNT`` evenly spaced fractions (``-0.3:0.3:13``)."""
-    parts = text.split(":")
-    try:
-        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except (IndexError, ValueError):
-        raise ProblemError(
-            option, f"is {text!r}; expected START:STOP:COUNT, e.g. -0.3:0.3:13"
-        ) from None
-    if len(parts) != 3 or count < 1 or start > stop or start <= -1:
-        raise ProblemError(option, f"is {text!r}; need -1 < START <= STOP and COUNT >= 1")
-    return np.linspace(start, stop, count)
+#: Perturbation (a crane quantity off by a fraction) -> (section, key) in the problem.
+PERTURBATIONS = {"rope_length": ("initial", "u0"), "mass": ("crane", "m")}
 
 
-def perturbed(problem: Problem, parameter: str, error: float) -> Problem:
-    """The crane with ``parameter`` scaled by ``1 + error``."""
-    section, key = PARAMETERS[parameter]
+def parse_errors(text: str, option: str) -> np.ndarray:
+    """``START:STOP:COUNT`` -> relative errors ``e > -1`` (``-0.3:0.3:13``), by the one
+    range parser (:func:`cranectl.studies.ranges.parse_values`)."""
+    return parse_values(text, option, above=-1.0)
+
+
+def perturbed(problem: Problem, perturbation: str, error: float) -> Problem:
+    """The crane with the quantity ``perturbation`` names scaled by ``1 + error``."""
+    section, key = PERTURBATIONS[perturbation]
     part = getattr(problem, section)
     value = getattr(part, key) * (1.0 + error)
     return problem.replace(**{section: dataclasses.replace(part, **{key: value})})
@@ -68,15 +60,15 @@ def run_crane(
 
 def nominal_strategies(problem: Problem, verbose: bool = False):
     """The optimal references and every baseline program for the nominal crane."""
-    opt = Optimizer(problem, verbose=verbose).solve()
-    T, grid = opt.final_time, opt.trajectory.t
+    result = Optimizer(problem, verbose=verbose).solve()
+    T, grid = result.final_time, result.trajectory.t
     setup = bind(problem)
     strategies = baseline_strategies(setup, grid, T, design_rope_length(setup, grid, T))
-    refs = np.vstack([opt.trajectory["f1"], opt.trajectory["f2"]])
+    refs = np.vstack([result.trajectory["f1"], result.trajectory["f2"]])
     optimal = SupplyProgram.from_samples(grid, refs)
     strategies["optimal"] = Strategy("optimal", LABELS["optimal"], optimal, False)
     if problem.optimal.robust is not None:
-        robust = RobustOptimizer(problem, verbose=verbose, nominal=opt.solution).solve()
+        robust = RobustOptimizer(problem, verbose=verbose, nominal=result.solution).solve()
         robust = robust.trajectory
         program = SupplyProgram.from_samples(grid, np.vstack([robust["f1"], robust["f2"]]))
         strategies["robust_optimal"] = Strategy(
@@ -88,35 +80,34 @@ def nominal_strategies(problem: Problem, verbose: bool = False):
 def run_robustness(
     problem: Problem,
     errors: dict[str, np.ndarray],
-    jobs: int | None = None,
-    progress: Callable[[int, int, str], None] | None = None,
+    options: EngineOptions | None = None,
+    progress: Callable[[dict], None] | None = None,
+    announce: Callable[[str], None] | None = None,
 ) -> dict:
-    """``robustness.json``: parameter -> strategy -> curve (error, residual sway, calm time,
-    peak elastic torque), plus the nominal design's final time."""
+    """``robustness.json``: perturbation -> strategy -> curve (error, residual sway, calm
+    time, peak elastic torque), plus the nominal design's final time.
+
+    ``progress({"perturbation", "error", "total", "failed"})`` is called as each crane
+    finishes. A crane whose task failed (its worker died twice) fails the study.
+    """
     if problem.optimal is None:
         raise ProblemError("optimal", "missing: robustness needs the optimal control problem")
     strategies, grid, T = nominal_strategies(problem)
-    tasks = [(name, float(e)) for name, values in errors.items() for e in values]
+    tasks = {
+        (name, float(e)): (perturbed(problem, name, float(e)), strategies, grid, T)
+        for name, values in errors.items()
+        for e in values
+    }
     results: dict[tuple[str, float], dict] = {}
-    jobs = jobs or min(len(tasks), os.cpu_count() or 1) or 1
-    with process_pool(jobs) as pool:
-        futures = {
-            pool.submit(run_crane, perturbed(problem, n, e), strategies, grid, T): (n, e)
-            for n, e in tasks
-        }
-        try:
-            pending = set(futures)
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    results[futures[fut]] = fut.result()
-                    if progress:
-                        n, e = futures[fut]
-                        progress(len(results), len(tasks), f"{n} {e:+.3f}")
-        except BaseException:
-            for fut in futures:
-                fut.cancel()
-            raise
+
+    def finished(key: tuple[str, float], outcome) -> None:
+        if isinstance(outcome, TaskFailure):
+            raise CraneError(f"robustness: the crane {key[0]} {key[1]:+.3f}: {outcome.reason}")
+        results[key] = outcome
+        if progress:
+            progress({"perturbation": key[0], "error": key[1], "total": len(tasks)})
+
+    run_tasks(run_crane, tasks, finished, options or EngineOptions(), announce)
     out: dict = {"final_time_s": T}
     for name, values in errors.items():
         out[name] = {
@@ -129,14 +120,14 @@ def run_robustness(
 
 
 def robustness_markdown(data: dict, window: float = 0.2, calm: float = 1e-3) -> str:
-    """Per strategy and parameter: worst residual sway over ±window and the error band
+    """Per strategy and perturbation: worst residual sway over ±window and the error band
     over which the residual sway stays <= ``calm``."""
     lines = [
-        f"| strategy | parameter | worst residual sway over ±{window:.0%} [mrad] "
+        f"| strategy | perturbation | worst residual sway over ±{window:.0%} [mrad] "
         f"| residual sway <= {calm * 1e3:g} mrad for errors in |",
         "|---|---|---:|---|",
     ]
-    for name in PARAMETERS:
+    for name in PERTURBATIONS:
         for key, curve in data.get(name, {}).items():
             worst = fronts.worst_over(curve, "residual_sway_rad", -window, window)
             band = fronts.insensitivity_band(curve, "residual_sway_rad", calm)

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -26,7 +25,7 @@ from ..io import atomic_write_text, json_text
 from ..optimal import hold_duration, optimize
 from ..problem import Problem, bind, load_problem
 from .compare import LABELS, run_baselines
-from .engine import EngineOptions, ProblemSource, ProgressBar, TaskFailure, fingerprint, run_tasks
+from .engine import EngineOptions, ProblemSource, TaskFailure, fingerprint, run_tasks
 
 #: Metrics kept per point and strategy.
 POINT_METRICS = (
@@ -38,19 +37,6 @@ POINT_METRICS = (
 )
 #: The metrics of a front point (``sweep.json``'s ``fronts``).
 FRONT_METRICS = ("calm_time_s", "peak_elastic_torque_slew_Nm", "residual_sway_rad", "peak_sway_rad")
-
-
-def parse_times(text: str) -> np.ndarray:
-    """``START:STOP:COUNT`` -> ``COUNT`` evenly spaced final times from START to STOP [s]."""
-    parts = text.split(":")
-    try:
-        start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
-    except (IndexError, ValueError):
-        expected = "expected START:STOP:COUNT, e.g. 6:20:8"
-        raise ProblemError("--final-time", f"is {text!r}; {expected}") from None
-    if len(parts) != 3 or count < 1 or not 0 < start <= stop:
-        raise ProblemError("--final-time", f"is {text!r}; need 0 < START <= STOP and COUNT >= 1")
-    return np.linspace(start, stop, count)
 
 
 def point_name(T: float) -> str:
@@ -102,7 +88,7 @@ def run_sweep(
     times: np.ndarray,
     out_dir: Path,
     jobs: int | None = None,
-    progress: Callable[[int, int, dict], None] | None = None,
+    progress: Callable[[dict], None] | None = None,
     scheduler: str | None = None,
     announce: Callable[[str], None] | None = None,
 ) -> list[dict]:
@@ -110,6 +96,8 @@ def run_sweep(
 
     ``jobs`` sizes the local Dask cluster (default: the cores), ``scheduler`` uses an
     existing one instead (:class:`~cranectl.studies.engine.EngineOptions`).
+    ``progress(point)`` is called once per final time, reused points first
+    (``point["reused"]``), with ``point["total"]`` the number of final times.
     """
     problem = load_problem(problem_path, overrides)  # validate once, before any worker
     if problem.optimal is None:
@@ -127,8 +115,8 @@ def run_sweep(
             done[float(T)] = point
     total = len(times)
     if progress:
-        for k, point in enumerate(done.values(), start=1):
-            progress(k, total, {**point, "reused": True})
+        for point in done.values():
+            progress({**point, "reused": True, "total": total})
     source = ProblemSource.from_problem(problem)
 
     def finished(T: float, outcome) -> None:
@@ -139,7 +127,7 @@ def run_sweep(
         atomic_write_text(points_dir / point_name(T), json_text(point))
         done[T] = point
         if progress:
-            progress(len(done), total, point)
+            progress({**point, "total": total})
 
     tasks = {T: (source, [], T) for T in todo}
     run_tasks(solve_point, tasks, finished, EngineOptions(scheduler, jobs), announce)
@@ -153,21 +141,6 @@ def _reusable(path: Path, key: str) -> dict | None:
     except (OSError, json.JSONDecodeError):
         return None  # missing or unreadable: recompute it
     return point if point.get("problem") == key and not point.get("crashed") else None
-
-
-def text_progress(stream=sys.stderr) -> Callable[[int, int, dict], None]:
-    """The engine's progress bar (done / total, failures, ETA) fed by sweep points."""
-    bar: list[ProgressBar] = []
-
-    def show(k: int, total: int, point: dict) -> None:
-        if not bar:
-            bar.append(ProgressBar(total, stream))
-        opt = point["optimal"]
-        state = "reused" if point.get("reused") else opt.get("status")
-        note = f"T = {point['final_time_s']:6.2f} s  optimal: {state}"
-        bar[0].update(failed=not _ok(opt), reused=bool(point.get("reused")), note=note)
-
-    return show
 
 
 def optimal_state(point: dict) -> str:
@@ -198,10 +171,10 @@ def no_solution_message(times: str) -> str:
 
 def solved_count(points: list[dict]) -> int:
     """Points whose optimal start-up was solved."""
-    return sum(_ok(p.get("optimal")) for p in points)
+    return sum(succeeded(p.get("optimal")) for p in points)
 
 
-def _ok(entry: dict | None) -> bool:
+def succeeded(entry: dict | None) -> bool:
     return entry is not None and entry.get("status") in ("solved", "simulated")
 
 
@@ -211,7 +184,7 @@ def trade_off_rows(points: list[dict], keys: tuple[str, ...] = ("optimal", "ramp
     for point in points:
         for key in keys:
             entry = point.get(key)
-            if _ok(entry):
+            if succeeded(entry):
                 rows.append(
                     {"final_time_s": point["final_time_s"], "strategy": LABELS[key], **entry}
                 )
@@ -226,7 +199,7 @@ def pareto_fronts(points: list[dict]) -> dict[str, list[dict]]:
         rows = [
             {"final_time_s": p["final_time_s"], **{m: p[key][m] for m in FRONT_METRICS}}
             for p in points
-            if _ok(p.get(key))
+            if succeeded(p.get(key))
         ]
         if rows:
             out[key] = rows
@@ -254,7 +227,7 @@ def sweep_markdown(points: list[dict]) -> str:
         cells = []
         for strategy in ("optimal", "ramp"):
             e = point.get(strategy) or {}
-            if _ok(e):
+            if succeeded(e):
                 cells += [
                     f"{e['peak_elastic_torque_slew_Nm'] / 1e3:.1f}",
                     f"{e['residual_sway_rad']:.2e}",

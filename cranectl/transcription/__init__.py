@@ -90,14 +90,14 @@ only if :math:`E` is :math:`O(1)`).
 
 from .layout import Layout
 from .result import OCPResult, Violation
-from .schemes import METHODS, Collocation, MultipleShooting
+from .schemes import TRANSCRIPTIONS, Collocation, MultipleShooting
 from .solvers import DEFAULT_IPOPT_OPTIONS, SOLVERS, WARM_START_OPTIONS
 from .statement import OCP, ControlRate, Guess
 from .transcription import Transcription
 
 __all__ = [
     "DEFAULT_IPOPT_OPTIONS",
-    "METHODS",
+    "TRANSCRIPTIONS",
     "OCP",
     "SOLVERS",
     "WARM_START_OPTIONS",

@@ -112,4 +112,4 @@ class MultipleShooting:
 
 
 #: Transcriptions by name (``optimal.transcription``).
-METHODS = {"collocation": Collocation, "multiple_shooting": MultipleShooting}
+TRANSCRIPTIONS = {"collocation": Collocation, "multiple_shooting": MultipleShooting}

@@ -1,0 +1,88 @@
+"""What the command line prints: :func:`say` (quiet-aware) and the one progress bar.
+
+The bar serves sweep, robustness, library and library-check.
+
+The studies report each finished task to a callback; the verbs turn those reports into
+this bar on ``stderr`` (none with ``--quiet``). Written here rather than taken from a
+library (tqdm, Dask's own bars): it is 40 lines, needs no new dependency, counts failures
+and points reused from disk apart (the ETA extrapolates only the points computed in this
+run), and writes one line per update when ``stderr`` is not a terminal (a log file).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from typing import TextIO
+
+
+class ProgressBar:
+    """A progress bar on the terminal: done / total, failures, ETA.
+
+    On a terminal the bar is redrawn in place; otherwise (a log file) one line per update.
+    The ETA extrapolates the rate of the tasks computed in this run (``reused`` ones, found
+    on disk, do not count).
+    """
+
+    def __init__(self, total: int, stream: TextIO = sys.stderr, width: int = 24):
+        self.total, self.stream, self.width = total, stream, width
+        self.done = self.failed = self.reused = 0
+        self.start = time.perf_counter()
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+
+    def update(self, failed: bool = False, reused: bool = False, note: str = "") -> None:
+        """Count one finished task and redraw."""
+        self.done += 1
+        self.failed += failed
+        self.reused += reused
+        self.stream.write(("\r" if self.tty else "") + self.line(note) + ("" if self.tty else "\n"))
+        if self.tty and self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+    def line(self, note: str = "") -> str:
+        fill = int(self.width * self.done / max(self.total, 1))
+        text = f"[{'#' * fill:<{self.width}s}] {self.done}/{self.total}"
+        text += f", {self.failed} failed" if self.failed else ""
+        computed = self.done - self.reused
+        if computed and self.done < self.total:
+            rate = (time.perf_counter() - self.start) / computed
+            text += f", ETA {_duration(rate * (self.total - self.done))}"
+        text += f"  {note}" if note else ""
+        return f"{text:<100s}" if self.tty else text
+
+
+def _duration(seconds: float) -> str:
+    minutes, s = divmod(int(round(seconds)), 60)
+    return f"{minutes}m{s:02d}s" if minutes else f"{s}s"
+
+
+def say(args, text: str) -> None:
+    """Print ``text`` unless the verb runs with ``--quiet``."""
+    if not getattr(args, "quiet", False):
+        print(text)
+
+
+def bar_callback(
+    quiet: bool,
+    failed: Callable[[dict], bool],
+    note: Callable[[dict], str],
+    stream: TextIO | None = None,
+) -> Callable[[dict], None] | None:
+    """A study's progress callback drawing the bar: ``entry`` -> one update.
+
+    ``entry["total"]`` sizes the bar on the first call; ``entry.get("reused")`` marks a
+    point found on disk; ``failed(entry)`` and ``note(entry)`` say what became of it.
+    None with ``quiet``. ``stream`` defaults to ``sys.stderr`` (when the bar starts).
+    """
+    if quiet:
+        return None
+    bar: list[ProgressBar] = []
+
+    def show(entry: dict) -> None:
+        if not bar:
+            bar.append(ProgressBar(entry["total"], stream or sys.stderr))
+        bar[0].update(failed=failed(entry), reused=bool(entry.get("reused")), note=note(entry))
+
+    return show
