@@ -9,8 +9,9 @@ import pytest
 from conftest import PAPER
 
 from cranectl.studies.compare import STRATEGIES, TABLE_METRICS
+from cranectl.studies.ranges import parse_values
 from cranectl.studies.report_content import ROWS, engineering
-from cranectl.studies.sweep import parse_times, point_name, run_sweep
+from cranectl.studies.sweep import point_name, run_sweep
 
 COARSE = ["--set", "optimal.collocation.intervals=50"]
 
@@ -75,7 +76,7 @@ def test_optimal_beats_the_baseline_and_the_ramp_on_residual_sway(report_dir):
 
 
 def test_sweep_resumes_without_recomputing_finished_points(tmp_path):
-    times = parse_times("22:26:2")
+    times = parse_values("22:26:2", "--final-time", above=0.0)
     overrides = ["optimal.collocation.intervals=40"]
     first = run_sweep(PAPER, overrides, times, tmp_path, jobs=2)
     assert [p["final_time_s"] for p in first] == list(times)
