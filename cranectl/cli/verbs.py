@@ -185,12 +185,19 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     from ..problem import load_problem
     from ..problem.derived import derived_quantities
+    from ..studies.control_check import ramp_agreement
 
     problem = load_problem(args.problem, args.set)
     derived = derived_quantities(problem)
     print(f"{args.problem}: valid ({problem.name})")
     for name, (value, unit, formula) in derived.items():
         print(f"  {name:32s} {value:12.6g} {unit:6s}  {formula}")
+    try:
+        agreement = ramp_agreement(problem)
+    except (RuntimeError, errors.CraneError) as exc:  # a crane the ramp cannot run
+        print(f"control model vs full model: not compared ({str(exc).splitlines()[-1]})")
+    else:
+        print("\n".join(agreement.lines()))
     return errors.EXIT_OK
 
 
