@@ -27,10 +27,12 @@ COMPILE_HELP = (
 
 
 def _backend_arguments(p: argparse.ArgumentParser) -> None:
-    """``--solver``, ``--transcription``: appended to ``--set`` (the schema checks the value)."""
+    """``--solver``, ``--transcription``, ``--model``: appended to ``--set`` (the schema
+    checks the value)."""
     for key, values in (
         ("solver", "ipopt|fatrop|sqp"),
         ("transcription", "collocation|multiple_shooting"),
+        ("model", "full|control"),
     ):
         set_key = lambda v, k=key: f"optimal.{k}={v}"  # noqa: E731
         p.add_argument(f"--{key}", dest="set", action="append", type=set_key, metavar=values)

@@ -12,21 +12,27 @@ import io
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..analysis.metrics import compute_metrics
 from ..compiled import CompileError
 from ..errors import OCPError, ProblemError
-from ..model import STATES
-from ..problem import Problem, bind
-from ..simulation import SupplyProgram, Trajectory, run_program, simulator_for
+from ..problem import Problem
 from ..simulation.trajectory import breakpoint_csv
 from ..transcription import MultipleShooting, OCPResult, Transcription
 from ..transcription.shooting import RK4_REAL_LIMIT, rk4_step_ratio
 from . import parameters
-from .statement import CraneOCP, build_crane_ocp, hold_duration
+from .control_statement import build_control_ocp, largest_eigenvalue
+from .polish import polished
+from .resimulation import OptimalResult, resimulate, resimulated
+from .statement import CraneOCP, build_crane_ocp
+from .terminal import settings
+
+__all__ = [
+    "CRANE_WARM_START", "OptimalResult", "Optimizer", "WarmStart", "commands_csv",
+    "controls_csv", "optimize", "resimulate", "resimulated", "state_ocp",
+]  # fmt: skip
 
 #: Warm starts for another crane (load mass, rope length): the change moves the active
 #: constraints (the peak torque most), so IPOPT must not start at its final barrier value.
@@ -43,61 +49,6 @@ CRANE_WARM_START = {
     "warm_start_slack_bound_frac": 1e-4,
     "warm_start_mult_bound_push": 1e-4,
 }
-
-
-@dataclass(frozen=True)
-class OptimalResult:
-    """The outcome of :func:`optimize`.
-
-    Attributes
-    ----------
-    trajectory
-        IDAS re-simulation of the optimal references, manoeuvre plus hold.
-    metrics
-        :func:`cranectl.analysis.metrics.compute_metrics` of ``trajectory``.
-    final_time
-        Duration of the manoeuvre [s] (the hold starts here).
-    solution
-        The transcription's result (controls, collocation states, solver statistics).
-    deviation
-        Per state: max |collocation − re-simulation| over the manoeuvre / range of the state.
-    build_time_s, solve_time_s, resimulation_time_s
-        Wall times.
-    solver, transcription
-        Names of the solver backend and of the transcription (``solver.json``).
-    """
-
-    trajectory: Trajectory
-    metrics: dict
-    final_time: float
-    solution: OCPResult
-    deviation: dict[str, float]
-    build_time_s: float
-    solve_time_s: float
-    resimulation_time_s: float
-    stats: dict = field(default_factory=dict)
-    solver: str = "ipopt"
-    transcription: str = "collocation"
-
-    def solver_summary(self) -> dict:
-        """Content of ``solver.json``."""
-        s = self.solution
-        return {
-            "solver": self.solver,
-            "transcription": self.transcription,
-            "success": s.success,
-            "status": s.status,
-            "iterations": s.iterations,
-            "cost": s.cost,
-            "final_time_s": self.final_time,
-            "intervals": s.N,
-            "build_time_s": self.build_time_s,
-            "solve_time_s": self.solve_time_s,
-            "resimulation_time_s": self.resimulation_time_s,
-            "max_relative_deviation": max(self.deviation.values()),
-            "relative_deviation_per_state": self.deviation,
-            **self.stats,  # e.g. minimum time's rounds, a robust OCP's scenarios
-        }
 
 
 class Optimizer:
@@ -134,14 +85,14 @@ class Optimizer:
         compile: bool = False,
     ):
         start = time.perf_counter()
-        self.problem = problem
-        self.crane_ocp: CraneOCP = build_crane_ocp(problem)
+        self.problem, self.compile = problem, compile
+        self.crane_ocp: CraneOCP = state_ocp(problem)
         opt = self.crane_ocp.settings
         ipopt = opt.solver == "ipopt"
         options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt} if ipopt else opt.solver_options
         method = self.crane_ocp.method
         if opt.transcription == "multiple_shooting":
-            method = MultipleShooting(N=method.N, substeps=int(opt.shooting_substeps))
+            method = MultipleShooting(N=method.N, substeps=_substeps(self.crane_ocp))
             _check_rk4_steps(self.crane_ocp, method, opt.final_time)
         try:
             self.transcription = Transcription(
@@ -172,7 +123,7 @@ class Optimizer:
             If IPOPT fails; the message lists the violated constraints and by how much.
         """
         problem = problem or self.problem
-        cocp = self.crane_ocp if problem is self.problem else build_crane_ocp(problem)
+        cocp = self.crane_ocp if problem is self.problem else state_ocp(problem)
         if isinstance(warm_start, WarmStart):
             warm_start.check(self.transcription)
         sol = self.transcription.solve(
@@ -180,11 +131,15 @@ class Optimizer:
         )
         if not sol.success:
             raise OCPError(_failure_message(cocp, sol))
-        return resimulated(
+        result = resimulated(
             problem, cocp, sol, self.build_time_s,
             solver=self.transcription.backend.name,
             transcription=self.transcription.method.name,
+            model=cocp.ocp_model,
         )  # fmt: skip
+        if cocp.ocp_model == "control":
+            return polished(problem, result, self.compile)
+        return result
 
     def rti_step(
         self, previous: OCPResult, state: np.ndarray | None = None, shift: bool = True
@@ -204,6 +159,29 @@ class Optimizer:
             return self.transcription.rti_step(P, previous, shift=shift)
         except ValueError as exc:
             raise ProblemError("optimal.solver", str(exc)) from None
+
+
+def state_ocp(problem: Problem) -> CraneOCP:
+    """The problem's OCP on the model ``optimal.model`` names (full or control)."""
+    if settings(problem).model == "control":
+        return build_control_ocp(problem)
+    return build_crane_ocp(problem)
+
+
+def _substeps(cocp: CraneOCP) -> int:
+    """RK4 steps per interval: ``optimal.shooting_substeps``, else chosen from |λ|.
+
+    Default on the full model 8 (refused by :func:`_check_rk4_steps`: its stiff modes need
+    ~88); on the control model the fewest steps ``δ`` with ``max|λ| δ`` at most half
+    RK4's stability limit along the guess (:func:`.control_statement.largest_eigenvalue`).
+    """
+    opt = cocp.settings
+    if opt.shooting_substeps is not None:
+        return int(opt.shooting_substeps)
+    if cocp.ocp_model != "control":
+        return 8
+    h = opt.final_time / cocp.method.N
+    return max(1, int(math.ceil(h * largest_eigenvalue(cocp) / (0.5 * RK4_REAL_LIMIT))))
 
 
 def _check_rk4_steps(cocp: CraneOCP, method: MultipleShooting, T: float) -> None:
@@ -301,7 +279,7 @@ def commands_csv(result: OptimalResult, problem: Problem) -> str:
     (:func:`cranectl.simulation.trajectory.breakpoint_csv`)."""
     sol, tr = result.solution, result.trajectory
     t = np.append(np.asarray(sol.t_grid, dtype=float), tr.t[-1])
-    refs = np.asarray(sol.x_grid)[12:14]
+    refs = result.references
     refs = np.hstack([refs, refs[:, -1:]])
     motors = (problem.motors.slew, problem.motors.hoist)
     return breakpoint_csv(t, refs, tuple((m.f_n, m.omega_0) for m in motors))
@@ -312,68 +290,6 @@ def optimize(
 ) -> OptimalResult:
     """Build, solve and re-simulate the problem's OCP (see :class:`Optimizer`)."""
     return Optimizer(problem, verbose=verbose).solve(warm_start=warm_start)
-
-
-def resimulated(
-    problem: Problem, cocp: CraneOCP, sol: OCPResult, build_time_s: float, **fields
-) -> OptimalResult:
-    """The OptimalResult of a solved OCP: re-simulated (:func:`resimulate`), measured."""
-    start = time.perf_counter()
-    tr, T = resimulate(problem, cocp, sol)
-    return OptimalResult(
-        trajectory=tr,
-        metrics=compute_metrics(tr, hold_start=T, manoeuvre_end=T),
-        final_time=T,
-        solution=sol,
-        deviation=_deviation(cocp, sol, tr, T),
-        build_time_s=build_time_s,
-        solve_time_s=sol.solve_time_s,
-        resimulation_time_s=time.perf_counter() - start,
-        **fields,
-    )
-
-
-def resimulate(problem: Problem, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajectory, float]:
-    """Integrate the optimal references with IDAS, then hold them for the hold phase.
-
-    The integrator is the problem's (``simulation.method``). The output grid refines the
-    OCP grid (a whole number of steps per interval, about ``simulation.dt``), so the
-    piecewise-linear references are reproduced exactly.
-    """
-    T = float(sol.T)
-    h = T / sol.N
-    substeps = max(1, int(math.ceil(h / problem.simulation.dt - 1e-9)))
-    dt = h / substeps
-    n_hold = int(math.ceil(hold_duration(problem) / dt))
-    n = sol.N * substeps + n_hold
-    grid = np.arange(n + 1) * dt
-    rates = np.hstack([np.repeat(sol.u, substeps, axis=1), np.zeros((2, n_hold))])
-    supply = SupplyProgram(f0=sol.x_grid[12:14, 0].copy(), rate=rates)
-    setup = bind(problem)
-    # The optimal references are the supply frequencies: no slip compensation on top.
-    sim = simulator_for(setup, grid, slip_compensation=False)
-    tr = run_program(setup, supply, grid, cocp.X_init[:12], sim)
-    return tr, T
-
-
-def _deviation(cocp: CraneOCP, sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
-    """Per state: max |collocation − re-simulation| at the NLP's nodes / range over [0, T].
-
-    Compared at the nodes (grid and collocation points), where the NLP has values; between
-    them the polynomial cannot follow sub-interval transients such as the rope's 1 ms
-    overdamped mode at a slack-rope start, which both solutions pass through correctly.
-    """
-    t_nodes = np.concatenate([sol.t_grid, sol.t_colloc])
-    x_nodes = cocp.model_states(np.hstack([sol.x_grid, sol.x_colloc]))
-    keep = tr.t <= T + 1e-9
-    out = {}
-    for k, name in enumerate(STATES):
-        resim = tr[name][keep]
-        span = float(np.ptp(resim))
-        at_nodes = np.interp(t_nodes, tr.t[keep], resim)
-        err = float(np.max(np.abs(x_nodes[k] - at_nodes)))
-        out[name] = err / span if span > 0 else err
-    return out
 
 
 def _failure_message(cocp: CraneOCP, sol: OCPResult) -> str:

@@ -100,9 +100,20 @@ class CraneOCP:
     rope: tuple[float, float]
     row_names: dict[str, tuple[str, ...]]
 
+    #: The model the OCP is stated on (``optimal.model``).
+    ocp_model = "full"
+
     def model_states(self, Y: np.ndarray) -> np.ndarray:
         """OCP states (rows of ``Y``, rope-stretch coordinates) in model coordinates."""
         return to_model(Y, self.rope)
+
+    def references(self, Y: np.ndarray) -> np.ndarray:
+        """The converter references (rows ``f1, f2``) of OCP states ``Y``."""
+        return np.asarray(Y)[12:14]
+
+    def named_states(self, Y: np.ndarray) -> dict[str, np.ndarray]:
+        """The model's states by name, in model coordinates, of OCP states ``Y``."""
+        return dict(zip(STATES, self.model_states(Y)[:12], strict=True))
 
     def row_name(self, group: str, index: int) -> str:
         """What constraint row ``index`` of ``group`` constrains (for messages)."""

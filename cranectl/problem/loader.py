@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
+import operator
 import re
 import types
 import typing
@@ -196,7 +198,8 @@ def _convert(value: Any, hint: Any, f: dataclasses.Field, path: str) -> Any:
     if origin in (typing.Union, types.UnionType) and type(None) in args:
         if value is None:
             return None
-        (hint,) = [a for a in args if a is not type(None)]
+        rest = [a for a in args if a is not type(None)]
+        hint = functools.reduce(operator.or_, rest)  # int | float | None -> int | float
         origin, args = typing.get_origin(hint), typing.get_args(hint)
     if dataclasses.is_dataclass(hint):
         return _build(hint, value, path)

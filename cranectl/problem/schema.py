@@ -292,12 +292,23 @@ class Optimal:
         default="ipopt",
         metadata={"doc": "NLP solver: IPOPT (MUMPS), Fatrop or SQP with HPIPM (stage order)"},
     )
+    model: Literal["full", "control"] = field(
+        default="full",
+        metadata={
+            "doc": "model the OCP is solved on: 'full' (elastic 6 DOF) or 'control' (8 states, "
+            "fast modes eliminated); the optimum is re-simulated on the full model either way"
+        },
+    )
     transcription: Literal["collocation", "multiple_shooting"] = field(
         default="collocation",
         metadata={"doc": "collocation (the accurate reference) or multiple shooting (RK4)"},
     )
-    shooting_substeps: int | float = _pos(
-        "-", "RK4 steps per interval of multiple shooting", "positive_int", default=8
+    shooting_substeps: int | float | None = _pos(
+        "-",
+        "RK4 steps per interval of multiple shooting (default: 8 on the full model; on the "
+        "control model the fewest with max|lambda| step <= half RK4's stability limit)",
+        "positive_int",
+        default=None,
     )
     solver_options: dict = field(
         default_factory=dict,

@@ -1,0 +1,78 @@
+"""Polish of a control-model optimum on the full model, where its re-simulation needs it.
+
+An optimum computed on the control model (``optimal.model: control``) is re-simulated on
+the full model like any other (:mod:`.resimulation`). Where the full model's residual sway
+over the hold then exceeds ``optimal.residual_sway`` (the reduction's error shows at the
+end, where the sway should be nil), the optimum is polished by a full-model collocation
+solve whose initial guess is the control optimum mapped to the full model's states
+(:attr:`~cranectl.model.control.ControlModel.to_full`, rope-stretch coordinates). What was
+done is recorded in ``solver.json`` (``polish``), with both residuals.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import OCPError
+from ..model.control import build_control_model
+from ..problem import Problem
+from ..transcription import Guess, Transcription
+from . import parameters
+from .coordinates import from_model
+from .resimulation import OptimalResult, resimulated
+from .statement import CraneOCP, build_crane_ocp
+from .terminal import settings
+
+
+def polished(problem: Problem, result: OptimalResult, compile: bool = False) -> OptimalResult:
+    """``result`` if its full-model residual sway is within the bound, else polished."""
+    opt = settings(problem)
+    residual = float(result.metrics["residual_sway_rad"])
+    note = {
+        "residual_sway_bound_rad": opt.residual_sway,
+        "control_optimum_residual_sway_rad": residual,
+    }
+    if residual <= opt.residual_sway:
+        stats = {**result.stats, **note, "polish": "none: within optimal.residual_sway"}
+        return dataclasses.replace(result, stats=stats)
+    full = problem.replace(
+        optimal=dataclasses.replace(opt, model="full", transcription="collocation", solver="ipopt")
+    )
+    cocp = build_crane_ocp(full)
+    options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt}
+    tr = Transcription(cocp.ocp, cocp.method, options, verbose=False, compile=compile)
+    sol = tr.solve(p=cocp.parameters, guess=full_guess(problem, result, cocp))
+    if not sol.success:
+        raise OCPError(
+            f"the control-model optimum left {residual:.3g} rad of residual sway on the full "
+            f"model (bound {opt.residual_sway:g}) and its full-model polish failed: "
+            f"IPOPT says {sol.status} after {sol.iterations} iterations"
+        )
+    out = resimulated(
+        full, cocp, sol, result.build_time_s + tr.build_time_s,
+        solver="ipopt", transcription=f"{result.transcription} + collocation polish",
+        model="control + full polish",
+    )  # fmt: skip
+    stats = {
+        **note,
+        "polish": "full-model collocation warm-started from the control optimum",
+        "control_solve_time_s": result.solve_time_s,
+        "polish_solve_time_s": sol.solve_time_s,
+        "polish_iterations": sol.iterations,
+    }
+    return dataclasses.replace(
+        out, solve_time_s=result.solve_time_s + sol.solve_time_s, stats=stats
+    )
+
+
+def full_guess(problem: Problem, result: OptimalResult, cocp: CraneOCP) -> Guess:
+    """The control optimum as a guess of the full model's OCP (rope-stretch coordinates)."""
+    control = build_control_model(problem.model)
+    X = np.asarray(result.solution.x_grid)
+    n, nx = X.shape[1], control.nx
+    p = parameters.get(cocp.parameters, "p")
+    x_full = np.array(control.to_full.map(n)(X[:nx], X[nx : nx + 2], p))
+    Y = from_model(np.vstack([x_full, X[nx:]]), cocp.rope)
+    return Guess(x=Y, u=np.asarray(result.solution.u), T=float(result.solution.T))

@@ -1,0 +1,100 @@
+"""The crane OCP on the control model (optimal.model: control), multiple shooting with RK4.
+
+Fast: its rows vanish where they should, its RK4 steps follow the largest |λ|. Slow: its
+optimum, re-simulated on the full model, reproduces the full-model collocation optimum's
+re-simulated metrics (residual sway within the bound for both; peak elastic torque within
+3 %, peak sway within 5 %: the issue's statement; the prototype measured 0.7 % and 1 %),
+and the polish replaces it by the full-model optimum where the bound is not met.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from cranectl.errors import ProblemError
+from cranectl.model.control import steady_motion
+from cranectl.optimal import Optimizer, parameters
+from cranectl.optimal.control_statement import build_control_ocp, largest_eigenvalue
+from cranectl.problem import load_problem
+from cranectl.transcription.shooting import RK4_REAL_LIMIT
+
+CONTROL = ["optimal.model=control", "optimal.transcription=multiple_shooting"]
+
+
+def _problem(*sets):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return load_problem("problems/paper_startup.yaml", list(sets))
+
+
+def test_terminal_rows_vanish_on_the_control_models_steady_motion():
+    """The end targets (from the full model's equilibrium) are the control model's too."""
+    cocp = build_control_ocp(_problem(*CONTROL))
+    P, model = cocp.parameters, cocp.model
+    p, u_a = parameters.get(P, "p"), float(parameters.get(P, "end_u"))
+    f_end = parameters.get(P, "end_f")
+    for u in (u_a, u_a + 1.5):  # the slope carries the targets to another rope length
+        x, lowering = steady_motion(model, p, u, f_end)
+        # On the manifold the load radius grows with the rope: ẋ = (dx/du) u̇.
+        x[model.index("x_dot")] = parameters.get(P, "end_slope")[3] * lowering
+        X = np.concatenate([x, f_end, [7e4]])
+        rows = np.array(cocp.ocp.terminal(X, np.zeros(2), P, np.zeros(X.size))).ravel()
+        assert np.max(np.abs(rows)) < 2e-3, rows  # mrad, cm, 0.01 rad/s, Hz
+    g0 = np.array(cocp.ocp.initial(np.asarray(cocp.guess.x)[:, 0], P)).ravel()
+    assert np.max(np.abs(g0)) < 1e-9
+
+
+def test_rk4_steps_follow_the_largest_eigenvalue():
+    """The fewest RK4 steps with max|λ| δ <= half RK4's limit; too few set by hand: refused."""
+    for N, substeps in ((100, 1), (10, None)):
+        opt = Optimizer(_problem(*CONTROL, f"optimal.collocation.intervals={N}"), verbose=False)
+        lam = largest_eigenvalue(opt.crane_ocp)
+        assert 0.5 < lam < 3.0  # 1/s: the slow modes only
+        m = opt.transcription.method.substeps
+        h = opt.crane_ocp.settings.final_time / N
+        assert lam * h / m <= 0.5 * RK4_REAL_LIMIT < (lam * h / (m - 1) if m > 1 else np.inf)
+        assert substeps is None or m == substeps
+    with pytest.raises(ProblemError, match="shooting_substeps"):
+        Optimizer(
+            _problem(*CONTROL, "optimal.collocation.intervals=4", "optimal.shooting_substeps=1"),
+            verbose=False,
+        )
+
+
+def test_control_model_refuses_a_free_final_time():
+    with pytest.raises(ProblemError, match="optimal.model"):
+        build_control_ocp(_problem(*CONTROL, "optimal.free_final_time=true"))
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return Optimizer(_problem(), verbose=False).solve()
+
+
+@pytest.mark.slow
+def test_shooting_on_the_control_model_reproduces_the_collocation_optimum(reference):
+    result = Optimizer(_problem(*CONTROL), verbose=False).solve()
+    summary = result.solver_summary()
+    assert summary["model"] == "control" and summary["transcription"] == "multiple_shooting"
+    assert summary["polish"].startswith("none")
+    m, ref = result.metrics, reference.metrics
+    assert m["residual_sway_rad"] <= 1e-4 and ref["residual_sway_rad"] <= 1e-4
+    peak = "peak_elastic_torque_slew_Nm"
+    assert m[peak] == pytest.approx(ref[peak], rel=0.03)
+    assert m["peak_sway_rad"] == pytest.approx(ref["peak_sway_rad"], rel=0.05)
+    # The shooting states follow the full model's re-simulation of their own commands.
+    assert summary["max_relative_deviation"] < 0.02
+
+
+@pytest.mark.slow
+def test_polish_gives_the_full_models_optimum_where_the_bound_is_not_met(reference):
+    result = Optimizer(_problem(*CONTROL, "optimal.residual_sway=1e-6"), verbose=False).solve()
+    summary = result.solver_summary()
+    assert summary["polish"].startswith("full-model collocation")
+    assert summary["control_optimum_residual_sway_rad"] > 1e-6
+    peak = "peak_elastic_torque_slew_Nm"
+    assert result.metrics[peak] == pytest.approx(reference.metrics[peak], rel=2e-3)
+    assert result.solution.cost == pytest.approx(reference.solution.cost, rel=1e-4)
