@@ -3,7 +3,8 @@
 Fast: its rows vanish where they should, its RK4 steps follow the largest |λ|. Slow: its
 optimum, re-simulated on the full model, reproduces the full-model collocation optimum's
 re-simulated metrics (residual sway within the bound for both; peak elastic torque within
-3 %, peak sway within 5 %: the issue's statement; the prototype measured 0.7 % and 1 %),
+3 %, peak sway within 5 %: the issue's statement; measured 0.8 % and 2 %), the control
+model agrees with the full model on that optimal start-up,
 and the polish replaces it by the full-model optimum where the bound is not met.
 """
 
@@ -18,7 +19,9 @@ from cranectl.errors import ProblemError
 from cranectl.model.control import steady_motion
 from cranectl.optimal import Optimizer, parameters
 from cranectl.optimal.control_statement import build_control_ocp, largest_eigenvalue
-from cranectl.problem import load_problem
+from cranectl.problem import bind, load_problem
+from cranectl.simulation import SupplyProgram
+from cranectl.studies.control_check import compare_models
 from cranectl.transcription.shooting import RK4_REAL_LIMIT
 
 CONTROL = ["optimal.model=control", "optimal.transcription=multiple_shooting"]
@@ -87,6 +90,15 @@ def test_shooting_on_the_control_model_reproduces_the_collocation_optimum(refere
     assert m["peak_sway_rad"] == pytest.approx(ref["peak_sway_rad"], rel=0.05)
     # The shooting states follow the full model's re-simulation of their own commands.
     assert summary["max_relative_deviation"] < 0.02
+    # The control model itself on the optimal start-up, against the full model (IDAS both;
+    # measured 0.060 / 0.107 mrad, 0.58 kN·m; the prototype's 0.068 / 0.110, 0.60).
+    tr = result.trajectory
+    refs = np.vstack([tr["f1_ref"], tr["f2_ref"]])
+    program = SupplyProgram(refs[:, 0].copy(), np.diff(refs, axis=1) / np.diff(tr.t))
+    agreement = compare_models(bind(_problem(*CONTROL)), program, tr.t, "optimal start-up")
+    assert agreement.deviation["nu_r"] < 0.1e-3 and agreement.deviation["nu_t"] < 0.16e-3
+    assert agreement.deviation["M_el1"] < 1.0e3
+    assert agreement.largest_eigenvalue < 2.5  # RK4 at 0.2 s: |λ| h < 0.5 << 2.785
 
 
 @pytest.mark.slow

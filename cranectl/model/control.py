@@ -138,8 +138,9 @@ class ControlModel(NamedLayout):
         kinematic = ca.vertcat(qd[0], qd[2:5], qd[5])  # (α̇, φ̇, ψ̇, ẋ, u̇)
         E = ca.diagcat(ca.SX.eye(5), M)
         rhs0 = ca.substitute(rhs, d, ca.DM.zeros(d.numel()))
-        xdot_d = ca.vertcat(kinematic, ca.solve(M, rhs))
-        xdot = ca.substitute(xdot_d, d, ca.DM.zeros(d.numel()))
+        # Common subexpressions: the rows repeat the sway terms (1295 -> 1054 instructions).
+        xdot_d = ca.cse(ca.vertcat(kinematic, ca.solve(M, rhs)))
+        xdot = ca.cse(ca.substitute(xdot_d, d, ca.DM.zeros(d.numel())))
         self.f = ca.Function("f", [x, fs, p], [xdot], names, ["xdot"])
         self.f_disturbed = ca.Function(
             "f_disturbed", [x, fs, p, d], [xdot_d], [*names, "d"], ["xdot"]

@@ -50,6 +50,8 @@ def mass_matrix_form(T: ca.SX, P: ca.SX, R: ca.SX, Q: ca.SX, q: ca.SX, qd: ca.SX
         + ca.gradient(T, q)
         - ca.gradient(P, q)
         - ca.gradient(R, qd)
-        - ca.mtimes(ca.jacobian(dT_dqd, q), qd)
+        # (∂²T/∂q̇∂q) q̇ as one forward directional derivative: half the instructions of
+        # forming the 6x6 Jacobian and multiplying (the same numbers to round-off).
+        - ca.jtimes(dT_dqd, q, qd)
     )
     return MassMatrixForm(M=M, rhs=rhs)

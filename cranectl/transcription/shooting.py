@@ -63,7 +63,12 @@ def _shooting_with(sym: type, ocp: OCP, method: MultipleShooting, layout: Layout
     if ocp.path is not None:
         extra = [state_derivative(ocp)(x0, u, p)] if takes_xdot(ocp.path) else []
         parts.append(ocp.path(x0, u, p, *extra))
-    return ca.Function("interval", [z, p], [ca.vertcat(*parts), quad], ["z", "p"], ["rows", "quad"])
+    rows, quad = ca.vertcat(*parts), quad
+    if sym is ca.SX:  # the path rows' f(x_k) is the first RK4 stage's: evaluate it once
+        rows, quad = ca.vertsplit(
+            ca.cse(ca.vertcat(rows, quad)), [0, rows.numel(), rows.numel() + 1]
+        )
+    return ca.Function("interval", [z, p], [rows, quad], ["z", "p"], ["rows", "quad"])
 
 
 def final_path_rows(ocp: OCP) -> NDArray[np.int_]:
