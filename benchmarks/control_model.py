@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import os
 
+import numpy as np
+
 from cranectl.optimal import Optimizer
 
 from .common import fmt_ratio, fmt_time, machine, median, paper_problem, spread, table
@@ -76,7 +78,28 @@ def report(rows: list[dict], N: int) -> str:
     headers = ["OCP", "derivatives", "build", "cold solve (spread)", "it",
                f"warm {WARM} (it)", "full/this, same mode", "full VM/this",
                "resim. residual sway [mrad]", "resim. peak M_el1 [kN·m]", "polish"]  # fmt: skip
-    return table(headers, out, f"Start-up OCP, N = {N}, side by side in one run")
+    text = table(headers, out, f"Start-up OCP, N = {N}, side by side in one run")
+    control = next(r for r in rows if r["name"].startswith("control"))
+    a = _agreement(control["result"])
+    return text + (
+        f"\n\ncontrol model vs full model on the control optimum's references (IDAS both): "
+        f"max |Δnu_r| {1e3 * a.deviation['nu_r']:.3f} mrad, |Δnu_t| "
+        f"{1e3 * a.deviation['nu_t']:.3f} mrad, |ΔM_el1| {1e-3 * a.deviation['M_el1']:.2f} kN·m;"
+        f" largest |λ| {a.largest_eigenvalue:.2f} 1/s"
+    )
+
+
+def _agreement(result):
+    """:func:`cranectl.studies.control_check.compare_models` on an optimum's references."""
+    from cranectl.problem import bind
+    from cranectl.simulation import SupplyProgram
+    from cranectl.studies.control_check import compare_models
+
+    tr = result.trajectory
+    refs = np.vstack([tr["f1_ref"], tr["f2_ref"]])
+    program = SupplyProgram(refs[:, 0].copy(), np.diff(refs, axis=1) / np.diff(tr.t))
+    setup = bind(paper_problem("optimal.model=control"))
+    return compare_models(setup, program, tr.t, "optimal start-up")
 
 
 def main(argv=None) -> int:

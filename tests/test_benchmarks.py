@@ -14,6 +14,7 @@ if str(ROOT) not in sys.path:  # benchmarks/ is a top-level folder, not an insta
 from benchmarks import (  # noqa: E402
     common,
     compiled,
+    control_model,
     optimal_control,
     peer,
     profile_ocp,
@@ -56,6 +57,15 @@ def test_ocp_benchmark_runs_on_a_tiny_grid():
         assert key in g.warm or any(f.startswith(f"warm {key}") for f in g.failures)
     text = optimal_control.report(b)
     assert "Growth exponent" in text and "Warm re-solves" in text
+
+
+def test_control_model_benchmark_runs_on_a_tiny_grid():
+    rows = control_model.run(N=25, repeats=1, compile_modes=(False,), log=_quiet)
+    assert [r["name"] for r in rows] == list(control_model.CONTENDERS)
+    for r in rows:
+        assert len(r["cold"]) == 1 and len(r["warm"]) == 1
+    text = control_model.report(rows, 25)
+    assert "full/this" in text and "largest |λ|" in text
 
 
 @pytest.mark.slow

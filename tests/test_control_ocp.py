@@ -60,6 +60,8 @@ def test_rk4_steps_follow_the_largest_eigenvalue():
         h = opt.crane_ocp.settings.final_time / N
         assert lam * h / m <= 0.5 * RK4_REAL_LIMIT < (lam * h / (m - 1) if m > 1 else np.inf)
         assert substeps is None or m == substeps
+        # IPOPT with L-BFGS on the control model: the exact Hessian is never built.
+        assert "hess_lag" not in opt.transcription.derivatives
     with pytest.raises(ProblemError, match="shooting_substeps"):
         Optimizer(
             _problem(*CONTROL, "optimal.collocation.intervals=4", "optimal.shooting_substeps=1"),

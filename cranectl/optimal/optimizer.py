@@ -89,7 +89,9 @@ class Optimizer:
         self.crane_ocp: CraneOCP = state_ocp(problem)
         opt = self.crane_ocp.settings
         ipopt = opt.solver == "ipopt"
-        options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt} if ipopt else opt.solver_options
+        options = {"max_iter": 1000, "tol": 1e-8, **_model_defaults(self.crane_ocp, compile)}
+        options = {**options, **opt.ipopt}
+        options = options if ipopt else opt.solver_options
         method = self.crane_ocp.method
         if opt.transcription == "multiple_shooting":
             method = MultipleShooting(N=method.N, substeps=_substeps(self.crane_ocp))
@@ -166,6 +168,22 @@ def state_ocp(problem: Problem) -> CraneOCP:
     if settings(problem).model == "control":
         return build_control_ocp(problem)
     return build_crane_ocp(problem)
+
+
+def _model_defaults(cocp: CraneOCP, compile: bool) -> dict:
+    """IPOPT options of the model's OCP: on the control model, uncompiled, L-BFGS.
+
+    On CasADi's virtual machine the control model's exact shooting-interval Hessian (146k
+    instructions a call) takes most of the solve (65 %, measured); with a limited-memory
+    Hessian the paper's start-up converges to the same optimum in 17 iterations instead
+    of 18, 15-20 % faster. Compiled, the exact Hessian is cheap to evaluate and IPOPT
+    converges faster with it (measured side by side, loaded machine: 0.70-0.86 s against
+    1.4-1.6 s with L-BFGS), so it stays. ``optimal.ipopt`` overrides either; the full
+    model's collocation NLP keeps its exact Hessian.
+    """
+    if cocp.ocp_model == "control" and not compile:
+        return {"hessian_approximation": "limited-memory"}
+    return {}
 
 
 def _substeps(cocp: CraneOCP) -> int:

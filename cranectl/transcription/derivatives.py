@@ -24,23 +24,25 @@ from .nlp import NLP
 
 
 def interval_functions(
-    interval: ca.Function, compile: bool
+    interval: ca.Function, compile: bool, hessian: bool = True
 ) -> tuple[list[ca.Function], bool | None]:
     """The interval Function and its derivatives (:func:`interval_derivatives`).
 
     Compiled (from the disk cache, :mod:`cranectl.compiled`) with ``compile``: then the
     NLP's cost and rows, not only its derivatives, are evaluated by compiled code. Returns
-    the four Functions and whether they came from the cache (``None`` uncompiled).
+    the four Functions (three without ``hessian``: for a solver that approximates it) and
+    whether they came from the cache (``None`` uncompiled).
     """
-    if not compile:
-        return [interval, *interval_derivatives(interval)], None
-    # The code is determined by the interval Function and the recipes below.
-    recipes = [interval_derivatives, interval_functions]
-    key = interval.serialize() + "".join(inspect.getsource(r) for r in recipes)
-    names = ["interval", "interval_grad", "interval_jac", "interval_hess"]
+    names = ["interval", "interval_grad", "interval_jac", "interval_hess"][: 4 if hessian else 3]
 
     def build() -> list[ca.Function]:
-        return [interval, *interval_derivatives(interval)]  # named "interval"
+        return [interval, *interval_derivatives(interval, hessian)]  # named "interval"
+
+    if not compile:
+        return build(), None
+    # The code is determined by the interval Function and the recipes below.
+    recipes = [interval_derivatives, interval_functions]
+    key = interval.serialize() + "".join(inspect.getsource(r) for r in recipes) + str(names)
 
     return compiled("collocation", key, build, names)
 
@@ -52,8 +54,9 @@ def structured_derivatives(
     map_options: tuple = (),
     function_options: dict | None = None,
 ) -> dict[str, ca.Function]:
-    """``grad_f``, ``jac_g`` and ``hess_lag`` for nlpsol (see the module docstring)."""
-    interval, grad_fun, jac_fun, hess_fun = functions
+    """``grad_f``, ``jac_g`` and ``hess_lag`` for nlpsol (see the module docstring); no
+    ``hess_lag`` when ``functions`` holds no interval Hessian (a limited-memory solver)."""
+    interval, grad_fun, jac_fun, hess_fun = (*functions, None)[:4]
     w, p = nlp.w, nlp.p
     N, n_w, n_g = layout.N, layout.n_w, nlp.n_g
     zi = layout.interval_indices()  # (nz, N)
@@ -89,6 +92,14 @@ def structured_derivatives(
     if not identity:
         jac = jac[nlp.g_order.tolist(), :]
 
+    opts = function_options or {}
+    f, g = nlp.f, nlp.g
+    out = {
+        "grad_f": ca.Function("nlp_grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"], opts),
+        "jac_g": ca.Function("nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"], opts),
+    }
+    if hess_fun is None:  # the solver approximates the Hessian (limited-memory)
+        return out
     r, c = triplets(hess_fun)
     rows, cols = zi[r, k_of], zi[c, k_of]
     hess = _assemble(
@@ -96,21 +107,9 @@ def structured_derivatives(
     )
     rest_lagrangian = lam_f * nlp.rest_f + ca.dot(lam_blocks[n_local:], nlp.rest_g)
     hess += ca.triu(ca.hessian(rest_lagrangian, w)[0])
-
-    opts = function_options or {}
-    f, g = nlp.f, nlp.g
-    return {
-        "grad_f": ca.Function("nlp_grad_f", [w, p], [f, grad], ["x", "p"], ["f", "grad_f_x"], opts),
-        "jac_g": ca.Function("nlp_jac_g", [w, p], [g, jac], ["x", "p"], ["g", "jac_g_x"], opts),
-        "hess_lag": ca.Function(
-            "nlp_hess_l",
-            [w, p, lam_f, lam_g],
-            [hess],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-            opts,
-        ),
-    }
+    names = (["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+    out["hess_lag"] = ca.Function("nlp_hess_l", [w, p, lam_f, lam_g], [hess], *names, opts)
+    return out
 
 
 def _in_block_order(nlp: NLP, lam_g: ca.MX) -> tuple[bool, ca.MX]:
@@ -123,23 +122,25 @@ def _in_block_order(nlp: NLP, lam_g: ca.MX) -> tuple[bool, ca.MX]:
     return False, lam_g[position.tolist()]
 
 
-def interval_derivatives(local: ca.Function) -> list[ca.Function]:
+def interval_derivatives(local: ca.Function, hessian: bool = True) -> list[ca.Function]:
     r"""Gradient of the quadrature, Jacobian of the rows and Hessian of the Lagrangian.
 
     For one interval ``(z, p) -> (rows, quad)``:
-    :math:`\nabla_z q`, :math:`\partial r / \partial z` and
+    :math:`\nabla_z q`, :math:`\partial r / \partial z` and (with ``hessian``)
     :math:`\nabla_z^2 (\lambda_f q + \lambda^\top r)`, formed symbolically.
     """
     sym = ca.SX if local.is_a("SXFunction") else ca.MX
     z, p = sym.sym("z", local.numel_in(0)), sym.sym("p", local.numel_in(1))
     lam_f, lam = sym.sym("lam_f"), sym.sym("lam", local.numel_out(0))
     rows, quad = local(z, p)
-    hess = ca.hessian(lam_f * quad + ca.dot(lam, rows), z)[0]
-    return [
+    out = [
         ca.Function("interval_grad", [z, p], [ca.gradient(quad, z)]),
         ca.Function("interval_jac", [z, p], [ca.jacobian(rows, z)]),
-        ca.Function("interval_hess", [z, p, lam_f, lam], [hess]),
     ]
+    if hessian:
+        hess = ca.hessian(lam_f * quad + ca.dot(lam, rows), z)[0]
+        out.append(ca.Function("interval_hess", [z, p, lam_f, lam], [hess]))
+    return out
 
 
 def _assemble(

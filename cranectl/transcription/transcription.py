@@ -23,7 +23,7 @@ from .nlp import build_nlp
 from .result import OCPResult, violations
 from .schemes import Collocation, MultipleShooting
 from .shooting import shooting_interval_function
-from .solvers import SOLVERS
+from .solvers import SOLVERS, strip_prefix
 from .statement import OCP, FloatArray, Guess, as_vector
 
 
@@ -93,8 +93,11 @@ class Transcription:
         map_options = ("thread", int(parallel)) if parallel > 1 else ()
         shooting = self.method.name == "multiple_shooting"
         build_interval = shooting_interval_function if shooting else interval_function
+        # IPOPT with a limited-memory Hessian never asks for the exact one: not built.
+        approximated = strip_prefix(ipopt_options).get("hessian_approximation", "exact")
+        hessian = solver != "ipopt" or approximated == "exact"
         functions, self.compiled_from_cache = interval_functions(
-            build_interval(ocp, self.method, self.layout), compile
+            build_interval(ocp, self.method, self.layout), compile, hessian
         )
         # The NLP evaluates the interval through the compiled copy when there is one.
         self.nlp = build_nlp(ocp, self.method, self.layout, functions[0], map_options)
