@@ -1,7 +1,8 @@
 r"""Direct collocation and multiple shooting of optimal control problems (model agnostic).
 
 Solver backends: IPOPT, Fatrop and an SQP (:mod:`.solvers`); multiple shooting:
-:mod:`.shooting` and :class:`MultipleShooting`.
+:mod:`.shooting` and :class:`MultipleShooting`; the real-time iteration on it (Gauss-Newton
+QP per sample, preparation / feedback, shifted warm start): :mod:`.rti`.
 
 Layer rule: knows no crane; imports only :mod:`cranectl.compiled` outside itself.
 
@@ -90,6 +91,8 @@ only if :math:`E` is :math:`O(1)`).
 
 from .layout import Layout
 from .result import OCPResult, Violation
+from .rti import RealTimeIteration, RtiStep
+from .rti_qp import LeastSquares, half_squares
 from .schemes import TRANSCRIPTIONS, Collocation, MultipleShooting
 from .solvers import DEFAULT_IPOPT_OPTIONS, SOLVERS, WARM_START_OPTIONS
 from .statement import OCP, ControlRate, Guess
@@ -105,8 +108,12 @@ __all__ = [
     "ControlRate",
     "Guess",
     "Layout",
+    "LeastSquares",
     "MultipleShooting",
     "OCPResult",
+    "RealTimeIteration",
+    "RtiStep",
     "Transcription",
     "Violation",
+    "half_squares",
 ]
