@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from conftest import PAPER
 
-from cranectl.studies.compare import STRATEGIES, TABLE_METRICS
+from cranectl.simulation.strategies import strategy_keys
+from cranectl.studies.compare import TABLE_METRICS
 from cranectl.studies.ranges import parse_values
 from cranectl.studies.report_content import ROWS, engineering
 from cranectl.studies.sweep import point_name, run_sweep
@@ -41,7 +42,7 @@ def test_report_table_matches_comparison_json(report_dir):
     data = json.loads((report_dir / "comparison.json").read_text())
     md = _md_table((report_dir / "report.md").read_text())
     keys = data["strategies"]
-    assert keys == [k for k in STRATEGIES if k in keys]  # report order
+    assert keys == [k for k in strategy_keys() if k in keys]  # report order
     assert {"dol", "ramp", "s_curve", "zv", "zvd", "ei", "zv+sc", "optimal"} <= set(keys)
     assert list(md) == [row.metric for row in ROWS]
     assert sorted(md) == sorted(TABLE_METRICS)
@@ -100,3 +101,18 @@ def test_sweep_resumes_without_recomputing_finished_points(tmp_path):
         first[1]["optimal"].get("peak_elastic_torque_slew_Nm", 0),
         rtol=1e-6,
     )
+
+
+def test_every_strategy_ends_at_the_optimal_speed_and_the_design_is_recorded(report_dir):
+    data = json.loads((report_dir / "comparison.json").read_text())
+    speed = data["metrics"]["final_speed_slew_rad_s"]
+    assert set(speed) == set(data["strategies"])
+    for key, value in speed.items():  # the +sc references are rescaled to the same end
+        assert value == pytest.approx(speed["optimal"], rel=5e-3), key
+    design = data["shaper_design"]
+    assert design["rope_length_m"] == data["design_rope_length_m"]
+    assert design["pendulum_damping_ratio"] == pytest.approx(0.184, abs=0.005)
+    assert design["damping_ratio"] > design["pendulum_damping_ratio"]  # the drive damps too
+    best = data["best_baseline"]
+    assert best != "dol" and data["commandability"][best]["commandable"]
+    assert data["labels"][best] in data["verdict"]

@@ -13,6 +13,7 @@ from cranectl import io as cio
 from cranectl.analysis import plots
 from cranectl.problem import load_problem
 from cranectl.simulation import Trajectory, simulate
+from cranectl.simulation.strategies import colours as strategy_colours
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "paper_startup.yaml"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -185,7 +186,7 @@ def test_colours_are_fixed_per_strategy_across_calls(overlay_figs, hold_figs):
     assert colours(overlay_figs)["optimal"] == colours(hold_figs)["optimal"]
     a = plots.label_colours(["run A", "optimal", "run B"])
     b = plots.label_colours(["optimal", "run A", "run B", "linear ramp"])
-    assert a["optimal"] == b["optimal"] == plots.STRATEGY_COLOURS["optimal"]
+    assert a["optimal"] == b["optimal"] == strategy_colours()["optimal"]  # the registry's
     assert len(set(b.values())) == 4
     many = plots.label_colours([f"case {k}" for k in range(20)])
     assert len(many) == 20

@@ -20,6 +20,7 @@ from PIL import Image
 
 from cranectl.analysis.plots import build_figures
 from cranectl.studies import report_content as rc
+from cranectl.studies import verdict as vd
 from cranectl.studies.compare import LABELS, TABLE_METRICS, compare
 from cranectl.studies.report import comparison_json, comparison_outputs
 
@@ -65,24 +66,32 @@ def test_best_value_is_marked_per_row(comp):
 
 
 def test_verdict_names_the_winner_the_margin_and_the_cost(comp):
-    text = " ".join(rc.verdict(comp))
+    text = " ".join(vd.verdict(comp))
     m = comp.table()
     sway = m["residual_sway_rad"]
-    best = min((k for k in comp.strategies if k != "optimal"), key=lambda k: sway[k])
+    ok = [k for k in comp.baselines if comp.commandability[k]["commandable"]]
+    best = min(ok, key=lambda k: sway[k])
+    assert comp.best_baseline == best != "dol"  # direct-on-line is not commandable
     assert "optimal start-up is the one that ends calm" in text
     assert f"{sway[best] / sway['optimal']:.0f}× less" in text and LABELS[best] in text
+    assert "not a command a converter can give: direct-on-line" in text  # named, not the bar
     torque = m["peak_elastic_torque_slew_Nm"]
     assert rc.engineering(torque["optimal"] / 1e3) in text
     if torque["ramp"] < torque["optimal"]:  # honest where a baseline wins
-        assert "linear ramp has the lower peak" in text
+        assert "linear ramp has the lowest elastic peak" in text
+    peak = m["peak_sway_rad"]
+    if min(peak[k] for k in ok) < peak["optimal"]:  # the peak-sway trade-off is stated
+        assert "swings least on the way" in text
+    advice = vd.recommendation(comp)
+    assert "commands.csv" in advice and LABELS[best] in advice
 
 
 def test_verdict_says_so_when_a_baseline_leaves_less_sway(comp):
     metrics = {k: dict(v) for k, v in comp.metrics.items()}
     metrics["optimal"]["residual_sway_rad"] = 1.0
     worse = dataclasses.replace(comp, metrics=metrics)
-    text = " ".join(rc.verdict(worse))
-    assert text.startswith("**A baseline leaves less residual sway than the optimal")
+    text = " ".join(vd.verdict(worse))
+    assert text.startswith("**A commandable baseline leaves less residual sway than the")
 
 
 def test_set_up_states_manoeuvre_hold_crane_and_shaper_design(problem, comp):

@@ -111,12 +111,14 @@ def test_shaper_is_frozen_and_checked():
         ei(OMEGA, vtol=0.0)
 
 
-@pytest.mark.parametrize("zeta", [0.0, 0.05])
+# ζ = 0.184: the rope's damping of the paper's pendulum; 0.48: its tangential mode with the
+# V/f drive (the shapers' design, cranectl.model.modes)
+@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.184, 0.48])
 def test_zv_and_zvd_cancel_the_design_frequency(zeta):
     assert residual_vibration(UNSHAPED, OMEGA, zeta) == pytest.approx(1.0, abs=1e-15)
     for make in (zv, zvd):
-        assert residual_vibration(make(OMEGA, zeta), OMEGA, zeta) <= 1e-6
-    assert residual_vibration(zv(OMEGA, zeta), 1.2 * OMEGA, zeta) > 0.2  # not zero everywhere
+        assert residual_vibration(make(OMEGA, zeta), OMEGA, zeta) <= 1e-14  # round-off
+    assert residual_vibration(zv(OMEGA, zeta), 1.2 * OMEGA, zeta) > 0.05  # not zero everywhere
 
 
 def test_zv_and_zvd_curves_equal_their_undamped_closed_forms():
@@ -129,7 +131,7 @@ def test_zv_and_zvd_curves_equal_their_undamped_closed_forms():
     )
 
 
-@pytest.mark.parametrize("zeta", [0.0, 0.05])
+@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.184, 0.48])
 @pytest.mark.parametrize("name", ["zv", "zvd"])
 def test_shaped_ramp_leaves_no_swing_on_a_simulated_oscillator(name, zeta):
     T_d = damped_period(OMEGA, zeta)

@@ -4,16 +4,26 @@ import numpy as np
 import pytest
 from conftest import paper_problem
 
+from cranectl.model.modes import SwayMode
 from cranectl.problem import bind
 from cranectl.simulation import shapers
-from cranectl.simulation.strategies import BASELINES, baseline_strategies
+from cranectl.simulation import strategies as registry
+from cranectl.simulation.baselines import baseline_strategies
+
+#: A design mode for tests of the programs: the pendulum at 22 m with ζ = 0.3.
+MODE = SwayMode(22.0, 0.035, float(np.sqrt(9.81 / 22.0)), 0.3, 1.0, float(np.sqrt(9.81 / 22.0)))
+
+
+def _mode(u: float) -> SwayMode:
+    w = float(np.sqrt(9.81 / u))
+    return SwayMode(u, 0.035, w, 0.0, 1.0, w)
 
 
 @pytest.fixture(scope="module")
 def strategies():
     setup = bind(paper_problem())
     grid = np.arange(0, 30.0 + 1e-9, 0.05)
-    return setup, grid, baseline_strategies(setup, grid, 20.0, rope_length=22.0)
+    return setup, grid, baseline_strategies(setup, grid, 20.0, MODE)
 
 
 def _refs(program, grid):
@@ -24,11 +34,15 @@ def _refs(program, grid):
 
 def test_every_baseline_is_there_and_ends_on_the_rated_references(strategies):
     setup, grid, found = strategies
-    assert list(found) == list(BASELINES)
+    built = [k for k in registry.strategy_keys() if registry.spec(k).build is not None]
+    assert list(found) == built
     for key, strategy in found.items():
         f = _refs(strategy.program, grid)
-        assert f[:, -1] == pytest.approx(setup.rated_frequencies, abs=1e-9), key
         assert strategy.slip_compensation == key.endswith("+sc")
+        if strategy.slip_compensation:  # lowered by the steady slip it will add
+            assert f[0, -1] < setup.rated_frequencies[0] - 0.5, key
+            continue
+        assert f[:, -1] == pytest.approx(setup.rated_frequencies, abs=1e-9), key
         if key != "dol":
             assert f[:, 0] == pytest.approx(setup.f0, abs=1e-9), key
             done = grid >= 20.0 + 0.05 - 1e-9  # within one grid step (references on the grid)
@@ -37,8 +51,7 @@ def test_every_baseline_is_there_and_ends_on_the_rated_references(strategies):
 
 def test_a_shaped_ramp_is_the_shorter_ramp_convolved_with_the_shaper(strategies):
     setup, grid, found = strategies
-    omega = shapers.pendulum_frequency(22.0, setup.problem.crane.g)
-    zv = shapers.zv(omega)
+    zv = shapers.zv(MODE.frequency, MODE.damping_ratio)
     f = _refs(found["zv"].program, grid)[0]
     # Before the second impulse the shaped ramp is the first impulse's share of the ramp.
     T_ramp = 20.0 - zv.duration
@@ -46,9 +59,10 @@ def test_a_shaped_ramp_is_the_shorter_ramp_convolved_with_the_shaper(strategies)
     f0, f_n = setup.f0[0], setup.rated_frequencies[0]
     ramp = f0 + (f_n - f0) * np.clip(grid / T_ramp, 0, 1)
     assert f[early] == pytest.approx(f0 + zv.amplitudes[0] * (ramp[early] - f0), abs=1e-9)
-    # The S-ramp's rounding is one pendulum period: its slope never exceeds the linear ramp's.
+    # The S-ramp's rounding is one damped period: its slope never exceeds the linear ramp's.
     s = _refs(found["s_curve"].program, grid)[0]
-    assert np.max(np.diff(s) / np.diff(grid)) <= (f_n - f0) / (20.0 - 2 * np.pi / omega) + 1e-9
+    rounding = min(2 * np.pi / MODE.damped_frequency, 10.0)
+    assert np.max(np.diff(s) / np.diff(grid)) <= (f_n - f0) / (20.0 - rounding) + 1e-9
 
 
 def test_every_converter_strategy_is_commandable_and_dol_is_not():
@@ -69,4 +83,4 @@ def test_every_converter_strategy_is_commandable_and_dol_is_not():
 def _coarse():
     setup = bind(paper_problem())
     grid = np.arange(0, 26.0 + 1e-9, 0.02)
-    return setup, grid, baseline_strategies(setup, grid, 20.0, rope_length=20.2)
+    return setup, grid, baseline_strategies(setup, grid, 20.0, _mode(20.2))

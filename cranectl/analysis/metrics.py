@@ -20,11 +20,15 @@ CALM_SWAY = 1e-3
 CALM_SPEED_BAND = 0.01
 
 DEFINITIONS: dict[str, str] = {
+    "final_speed_slew_rad_s": (
+        "mean column speed φ̇ over the last third of the hold phase [rad/s]: the speed the "
+        "manoeuvre ends at"
+    ),
     "peak_sway_rad": "max over the run of the rope deviation ν = √(ν_r² + ν_t²) [rad]",
     "residual_sway_rad": (
         "max over the hold phase of the distance of (ν_r, ν_t) from the model's steady "
-        "position (centrifugal ν_r, ν_t = 0) at the final commands [rad]; for a sway "
-        "A·sin ωt about the steady position it is A"
+        "position at the final commands (centrifugal ν_r; ν_t ≈ 2Ωẋ/g, the Coriolis tilt "
+        "while the rope pays out) [rad]; for a sway A·sin ωt about the steady position it is A"
     ),
     "calm_time_s": (
         f"first time after which the distance of (ν_r, ν_t) from the steady position stays "
@@ -84,7 +88,9 @@ def compute_metrics(
     settle = last_exit_time(t, speed_dev <= SETTLE_BAND * peak_speed)
     calm = last_exit_time(t, (sway_dev <= CALM_SWAY) & (speed_dev <= CALM_SPEED_BAND * peak_speed))
     m_rigid = float(np.max(np.abs(tr["M_rigid1"])))
+    late = t >= hold_start + 2 * (t[-1] - hold_start) / 3 - 1e-12
     values = {
+        "final_speed_slew_rad_s": float(np.mean(omega[late])),
         "peak_sway_rad": float(np.max(tr["nu"])),
         "residual_sway_rad": float(np.max(sway_dev[hold])),
         "calm_time_s": calm,
@@ -104,7 +110,7 @@ def compute_metrics(
 
 
 def sway_deviation(tr: Trajectory) -> np.ndarray:
-    """Distance of ``(ν_r, ν_t)`` from the steady position ``(ν_r_ss, 0)`` at each time.
+    """Distance of ``(ν_r, ν_t)`` from the steady position ``(ν_r_ss, ν_t_ss)`` at each time.
 
     ``ν_r_ss`` follows the rope length while the load is still being lowered (to first
     order, from the slope in ``tr.steady``).
@@ -112,7 +118,7 @@ def sway_deviation(tr: Trajectory) -> np.ndarray:
     nu_r_ss = tr.steady.get("nu_r", 0.0)
     if "nu_r_du" in tr.steady:
         nu_r_ss = nu_r_ss + tr.steady["nu_r_du"] * (tr["u"] - tr.steady["u"])
-    return np.hypot(tr["nu_r"] - nu_r_ss, tr["nu_t"])
+    return np.hypot(tr["nu_r"] - nu_r_ss, tr["nu_t"] - tr.steady.get("nu_t", 0.0))
 
 
 def last_exit_time(t: np.ndarray, inside: np.ndarray) -> float | None:

@@ -20,22 +20,14 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..simulation.strategies import colours as strategy_colours
 from ..simulation.trajectory import Trajectory
 
 #: Resolution of the written PNGs.
 DPI = 150
 
-#: Fixed colours for the strategies compared in the reports, so a strategy has the same
-#: colour in every figure of every run; other labels take :data:`_FALLBACK_COLOURS` in order.
-STRATEGY_COLOURS = {
-    "direct-on-line": "tab:red",
-    "linear ramp": "tab:blue",
-    "optimal": "tab:green",
-    "S-ramp": "tab:orange",
-    "ZV-shaped ramp": "tab:purple",
-    "ZVD-shaped ramp": "tab:brown",
-    "EI-shaped ramp": "tab:pink",
-}
+#: Registered strategies have their registry's colour (:mod:`cranectl.simulation.strategies`),
+#: the same in every figure of every run; other labels take :data:`_FALLBACK_COLOURS` in order.
 _FALLBACK_COLOURS = (
     "tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray",
 )  # fmt: skip
@@ -129,10 +121,10 @@ def label_colours(labels: Sequence[str]) -> dict[str, str]:
     dict
         ``label -> matplotlib colour``.
     """
-    colours = {}
+    colours, registered = {}, strategy_colours()
     fallback = iter(_FALLBACK_COLOURS * (len(labels) // len(_FALLBACK_COLOURS) + 1))
     for label in labels:
-        colours[label] = STRATEGY_COLOURS.get(label) or next(fallback)
+        colours[label] = registered.get(label) or next(fallback)
     return colours
 
 

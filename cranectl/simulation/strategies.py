@@ -1,106 +1,174 @@
-"""The baselines an engineer would set on the converters, as programs on one grid.
+"""The strategy registry, and the baselines an engineer would set on the converters.
 
-Every strategy of a start-up or braking of length ``T`` is a :class:`SupplyProgram` (and
-whether the converters' slip compensation is on). The hoist reference is the same linear
-ramp over ``T`` in every baseline but direct-on-line; only the slewing reference differs:
+A strategy is registered once, with :func:`register`: its key, label, family, colour, how
+to build its converter references, and whether it has a slip-compensated twin (key
+``<key>+sc``). The comparison, the figures, the report and the MPC's shaper list all read
+this registry; a key that is not registered is an error, never silently dropped.
+
+Every baseline of a start-up or braking of length ``T`` becomes a :class:`SupplyProgram`.
+The hoist reference is the same linear ramp over ``T`` in every baseline but direct-on-line;
+only the slewing reference differs:
 
 * ``dol``: both references jump to their final values at t = 0 (the paper's baseline);
 * ``ramp``: a linear ramp over ``T``;
-* ``s_curve``: the converter's S-ramp, rounding time = one pendulum period (at most
-  ``T/2``), so the rounded ramp ends at ``T`` (the rounding is a moving average of one
-  period: for the pendulum alone it is itself a shaper);
+* ``s_curve``: the converter's S-ramp, rounding time = one damped period of the sway mode
+  (at most ``T/2``), so the rounded ramp ends at ``T``;
 * ``zv``, ``zvd``, ``ei`` (EI at 5 %): a linear ramp of ``T`` minus the shaper's length,
   convolved with the shaper, so it too ends at ``T``;
-* ``+sc``: the same with the converters' slip compensation on
-  (:class:`cranectl.model.drives.SlipCompensation`, the file's gain or full).
+* ``+sc``: the same with the converters' slip compensation on, the references rescaled so
+  the compensated crane ends at the same steady speeds as the others.
 
-Design of the shapers and the S-ramp: the small-sway pendulum ``ω = √(g/u)`` at the rope
-length the linear ramp reaches at mid-manoeuvre, ``u(T/2)`` (the hoist pays out rope during
-a start-up, so the pendulum slows down; the middle length is the usual compromise), zero
-damping (the load's own damping is light). :func:`design_rope_length` gives it.
+Design of the shapers and the S-ramp (:func:`design_mode`): the load mode identified on the
+linearised model (:func:`cranectl.model.modes.sway_mode`: frequency *and* damping, drive
+coupling and Coriolis split included) at the rope length and the references the linear ramp
+reaches at mid-manoeuvre, ``T/2``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.modes import SwayMode
 from ..problem import Setup
-from . import shapers
-from .programs import SupplyProgram, linear_ramp
-from .run import simulator_for
+from .programs import SupplyProgram
 
-#: Machine key -> label of every baseline, in report order (``optimal`` and
-#: ``robust_optimal`` are added by the studies that solve them).
-BASELINES = {
-    "dol": "direct-on-line",
-    "ramp": "linear ramp",
-    "s_curve": "S-ramp",
-    "s_curve+sc": "S-ramp + slip comp.",
-    "zv": "ZV-shaped ramp",
-    "zv+sc": "ZV + slip comp.",
-    "zvd": "ZVD-shaped ramp",
-    "zvd+sc": "ZVD + slip comp.",
-    "ei": "EI-shaped ramp",
-    "ei+sc": "EI + slip comp.",
-}
+#: Families of strategies (the figures group by them).
+FAMILIES = ("switch", "ramp", "shaper", "optimal")
+#: Suffix of a slip-compensated twin's key.
+TWIN = "+sc"
 
 
 @dataclass(frozen=True)
-class Strategy:
-    """A baseline's commands.
+class Design:
+    """What a strategy's builder may use.
+
+    Attributes
+    ----------
+    setup, grid, T
+        The bound problem, the output grid [s] and the manoeuvre's length [s].
+    linear : ndarray (2, K+1)
+        The linear converter ramps over ``T`` on ``grid`` [Hz].
+    mode
+        The identified sway mode the shapers are designed for.
+    """
+
+    setup: Setup
+    grid: np.ndarray
+    T: float
+    linear: np.ndarray
+    mode: SwayMode
+
+
+#: A builder returns both converter references on the grid, (2, K+1) [Hz], or None with
+#: nothing to build (e.g. a shaper longer than the manoeuvre).
+Builder = Callable[[Design], "np.ndarray | None"]
+
+
+@dataclass(frozen=True)
+class StrategySpec:
+    """A registered strategy.
 
     Attributes
     ----------
     key, label
-        Stable machine key (``zv+sc``) and the report's label.
-    program
-        The converter references on the grid.
-    slip_compensation
-        Whether the converters compensate the slip (the references are then raised by it).
+        Stable machine key and the report's label.
+    family
+        One of :data:`FAMILIES`.
+    colour
+        Matplotlib colour, the same in every figure (its twin shares it).
+    build
+        The builder of its references; ``None`` for strategies a study solves (optimal).
+    twin_label
+        Label of the slip-compensated twin ``key+sc``; empty: no twin.
     """
 
     key: str
     label: str
-    program: SupplyProgram
+    family: str
+    colour: str
+    build: Builder | None = None
+    twin_label: str = ""
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """A baseline's commands (``program`` None: not applicable here, ``reason`` says why)."""
+
+    key: str
+    label: str
+    program: SupplyProgram | None
     slip_compensation: bool
+    reason: str = ""
 
 
-def design_rope_length(setup: Setup, grid: np.ndarray, T: float) -> float:
-    """The rope length the shapers are designed for: ``u(T/2)`` of the linear ramp's run."""
-    ramp = SupplyProgram.from_samples(grid, linear_ramp(setup.problem, setup.f0, grid, T))
-    sim = simulator_for(setup, grid, slip_compensation=False)
-    tr = sim.run(setup.x0, setup.p, ramp)
-    return float(np.interp(0.5 * T, tr.t, tr["u"]))
+_REGISTRY: dict[str, StrategySpec] = {}
 
 
-def baseline_strategies(
-    setup: Setup, grid: np.ndarray, T: float, rope_length: float
-) -> dict[str, Strategy]:
-    """Every baseline of :data:`BASELINES` for a manoeuvre of length ``T`` on ``grid``.
+def register(spec: StrategySpec) -> StrategySpec:
+    """Add a strategy (raises ``ValueError`` on a reused key, unknown family or no colour)."""
+    keys = set(strategy_keys())
+    if spec.key in keys or (spec.twin_label and spec.key + TWIN in keys) or TWIN in spec.key:
+        raise ValueError(f"strategy key {spec.key!r} is already registered or reserved")
+    if spec.family not in FAMILIES or not spec.colour or not spec.label:
+        raise ValueError(f"strategy {spec.key!r}: family in {FAMILIES}, a label and a colour")
+    _REGISTRY[spec.key] = spec
+    return spec
 
-    A shaper longer than ``T`` leaves no time for the ramp: that strategy is left out.
-    """
-    problem = setup.problem
-    omega = shapers.pendulum_frequency(rope_length, problem.crane.g)
-    period = 2 * np.pi / omega
-    linear = linear_ramp(problem, setup.f0, grid, T)
-    f_start, f_end = linear[:, 0], linear[:, -1]
-    slew = {"ramp": linear[0]}
-    rounding = min(period, 0.5 * T)  # the converter's S-ramp cannot round more than half
-    slew["s_curve"] = shapers.s_curve(grid, f_start[0], f_end[0], T - rounding, rounding)
-    for name, design in shapers.SHAPERS.items():
-        shaper = design(omega)
-        if shaper.duration < T:
-            ramp = linear_ramp(problem, setup.f0, grid, T - shaper.duration)[0]
-            slew[name] = shapers.shape(shaper, grid, ramp)
-    n = len(grid) - 1
-    out = {"dol": Strategy("dol", BASELINES["dol"], SupplyProgram.constant(f_end, n), False)}
-    for key, label in BASELINES.items():
-        base, _, sc = key.partition("+")
-        if base in slew:
-            refs = np.vstack([slew[base], linear[1]])
-            program = SupplyProgram.from_samples(grid, refs)
-            out[key] = Strategy(key, label, program, bool(sc))
-    return out
+
+def unregister(key: str) -> None:
+    """Remove a strategy (and its twin) registered by :func:`register`."""
+    _REGISTRY.pop(key)
+
+
+def strategy_keys() -> tuple[str, ...]:
+    """Every registered key in report order, each twin after its base."""
+    out: list[str] = []
+    for key, spec in _REGISTRY.items():
+        out += [key, key + TWIN] if spec.twin_label else [key]
+    return tuple(out)
+
+
+def spec(key: str) -> StrategySpec:
+    """The registered strategy of ``key`` (a twin answers with its base's spec)."""
+    base = key.removesuffix(TWIN)
+    found = _REGISTRY.get(base)
+    if found is None or (key != base and not found.twin_label):
+        raise KeyError(f"strategy {key!r} is not registered (cranectl.simulation.strategies)")
+    return found
+
+
+def label(key: str) -> str:
+    """The report's label of a registered key."""
+    s = spec(key)
+    return s.twin_label if key.endswith(TWIN) else s.label
+
+
+def is_twin(key: str) -> bool:
+    """Whether ``key`` is a slip-compensated twin."""
+    spec(key)
+    return key.endswith(TWIN)
+
+
+def colours() -> dict[str, str]:
+    """Label -> colour of every registered strategy."""
+    return {label(k): spec(k).colour for k in strategy_keys()}
+
+
+class _Labels(Mapping):
+    """Key -> label of every registered strategy, read live from the registry."""
+
+    def __getitem__(self, key: str) -> str:
+        return label(key)
+
+    def __iter__(self):
+        return iter(strategy_keys())
+
+    def __len__(self) -> int:
+        return len(strategy_keys())
+
+
+#: Key -> label of every registered strategy, in report order (a live view).
+LABELS: Mapping[str, str] = _Labels()

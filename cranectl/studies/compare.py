@@ -1,7 +1,8 @@
 """``cranectl compare``: the optimal start-up against every baseline, side by side.
 
-The baselines are those of :mod:`cranectl.simulation.strategies` (direct-on-line, linear
-and S-ramps, ZV/ZVD/EI-shaped ramps, each shaper with and without slip compensation). All
+The baselines are the registered strategies of :mod:`cranectl.simulation.strategies`
+(direct-on-line, linear and S-ramps, ZV/ZVD/EI-shaped ramps designed on the identified sway
+mode, each shaper with and without slip compensation). All
 start from the same state and are simulated by the problem's simulator on the
 same grid over the manoeuvre plus the same hold phase; every number comes from
 :func:`cranectl.analysis.metrics.compute_metrics` on those trajectories.
@@ -13,18 +14,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis.commandability import commandability
 from ..analysis.metrics import compute_metrics
 from ..errors import ProblemError
+from ..model.modes import SwayMode
 from ..optimal import OptimalResult, Optimizer
 from ..optimal.robust import RobustOptimizer
 from ..problem import Problem, Setup, bind
 from ..simulation import Trajectory, run_program, simulator_for
-from ..simulation.strategies import BASELINES, baseline_strategies, design_rope_length
+from ..simulation import strategies as registry
+from ..simulation.baselines import baseline_strategies, design_mode
+from ..simulation.strategies import LABELS
 
-#: Machine key -> label of every strategy the comparison can hold, in report order.
-LABELS = {**BASELINES, "optimal": "optimal", "robust_optimal": "robust optimal"}
-STRATEGIES = tuple(LABELS)
-#: The three the paper-style figures overlay (the shapers get figures of their own).
+__all__ = ["LABELS", "MAIN", "TABLE_METRICS", "Comparison", "compare", "run_baselines"]
+
+#: The three the animation overlays (the figures group the strategies by family).
 MAIN = ("dol", "ramp", "optimal")
 
 #: Rows of the comparison table, in order.
@@ -41,6 +45,7 @@ TABLE_METRICS = (
     "energy_slew_J",
     "energy_hoist_J",
     "final_time_s",
+    "final_speed_slew_rad_s",
 )
 
 
@@ -58,21 +63,49 @@ class Comparison:
         Duration of the optimal manoeuvre, which every baseline also takes [s].
     optimal
         The optimiser's result (solver statistics).
-    design_rope_length
-        Rope length the shapers and the S-ramp are designed for [m]
-        (:func:`cranectl.simulation.strategies.design_rope_length`).
+    design
+        The sway mode the shapers and the S-ramp are designed for
+        (:func:`cranectl.simulation.baselines.design_mode`).
+    left_out
+        Registered baselines that could not be built for this manoeuvre -> why.
+    commandability
+        Strategy key -> :func:`cranectl.analysis.commandability.commandability` of its
+        re-simulation (stable Kloss branch, references within the converter's range).
     """
 
     trajectories: dict[str, Trajectory]
     metrics: dict[str, dict]
     final_time: float
     optimal: OptimalResult
-    design_rope_length: float = float("nan")
+    design: SwayMode
+    left_out: dict[str, str]
+    commandability: dict[str, dict]
+
+    def __post_init__(self):
+        for key in self.metrics:
+            registry.spec(key)  # an unregistered strategy is an error, not a dropped column
+
+    @property
+    def design_rope_length(self) -> float:
+        """Rope length of the shapers' design state [m]."""
+        return self.design.rope_length
 
     @property
     def strategies(self) -> tuple[str, ...]:
         """The keys that ran, in report order."""
-        return tuple(k for k in STRATEGIES if k in self.metrics)
+        return tuple(k for k in registry.strategy_keys() if k in self.metrics)
+
+    @property
+    def baselines(self) -> tuple[str, ...]:
+        """The strategies that ran and are not optimal solutions, in report order."""
+        return tuple(k for k in self.strategies if registry.spec(k).family != "optimal")
+
+    @property
+    def best_baseline(self) -> str | None:
+        """The commandable baseline with the least residual sway (None: none commandable)."""
+        sway = {k: self.metrics[k]["residual_sway_rad"] for k in self.baselines}
+        ok = [k for k in sway if self.commandability[k]["commandable"] and sway[k] is not None]
+        return min(ok, key=sway.__getitem__) if ok else None
 
     def table(self) -> dict[str, dict[str, float | None]]:
         """Metric -> strategy -> value (what ``comparison.json`` holds)."""
@@ -81,21 +114,24 @@ class Comparison:
 
 def run_baselines(
     setup: Setup, grid: np.ndarray, T: float
-) -> tuple[dict[str, Trajectory], dict[str, dict], float]:
+) -> tuple[dict[str, Trajectory], dict[str, dict], SwayMode, dict[str, str]]:
     """Simulate every baseline of a manoeuvre of length ``T`` on ``grid`` (one simulator
-    with and one without slip compensation); returns trajectories, metrics and the rope
-    length the shapers were designed for."""
+    with and one without slip compensation); returns trajectories, metrics, the sway mode
+    the shapers were designed for and the baselines left out (key -> reason)."""
     plain = simulator_for(setup, grid, slip_compensation=False)
     compensated = simulator_for(setup, grid, slip_compensation=True)
-    rope = design_rope_length(setup, grid, T)
-    trajectories, metrics = {}, {}
-    for key, strategy in baseline_strategies(setup, grid, T, rope).items():
+    mode = design_mode(setup, grid, T)
+    trajectories, metrics, left_out = {}, {}, {}
+    for key, strategy in baseline_strategies(setup, grid, T, mode).items():
+        if strategy.program is None:
+            left_out[key] = strategy.reason
+            continue
         sim = compensated if strategy.slip_compensation else plain
         tr = run_program(setup, strategy.program, grid, simulator=sim)
         trajectories[key] = tr
         end = None if key == "dol" else T  # direct-on-line: its settle time is its end
         metrics[key] = compute_metrics(tr, hold_start=T, manoeuvre_end=end)
-    return trajectories, metrics, rope
+    return trajectories, metrics, mode, left_out
 
 
 def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> Comparison:
@@ -122,7 +158,7 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
         )
     result = Optimizer(problem, verbose=verbose, compile=compile).solve()
     T = result.final_time  # the solved manoeuvre time (problem.optimal.final_time: its bound)
-    trajectories, metrics, rope = run_baselines(bind(problem), result.trajectory.t, T)
+    trajectories, metrics, mode, left_out = run_baselines(bind(problem), result.trajectory.t, T)
     trajectories["optimal"], metrics["optimal"] = result.trajectory, result.metrics
     if problem.optimal.robust is not None:
         robust = RobustOptimizer(
@@ -130,4 +166,5 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
         ).solve()
         trajectories["robust_optimal"] = robust.trajectory
         metrics["robust_optimal"] = robust.metrics
-    return Comparison(trajectories, metrics, T, result, rope)
+    checks = {k: commandability(tr, problem) for k, tr in trajectories.items()}
+    return Comparison(trajectories, metrics, T, result, mode, left_out, checks)

@@ -24,13 +24,19 @@ from ..errors import ProblemError
 from ..optimal import Optimizer
 from ..problem import Problem, bind
 from ..simulation import shapers
+from ..simulation import strategies as registry
+from ..simulation.baselines import baseline_strategies, design_mode
 from ..simulation.plant import plant_problem
 from ..simulation.run import output_grid, with_steady
-from ..simulation.strategies import baseline_strategies, design_rope_length
 from ..simulation.trajectory import Trajectory
 from .mpc_outputs import scenario_metrics
 
-SHAPER_KEYS = ("s_curve", "zv", "zvd", "ei")
+
+def shaper_keys() -> tuple[str, ...]:
+    """The registered shapers without slip compensation (that would need the converter's
+    filter in the plant): the baselines the closed loop is compared with."""
+    keys = registry.strategy_keys()
+    return tuple(k for k in keys if registry.spec(k).family == "shaper" and not registry.is_twin(k))
 
 
 def open_loop(problem: Problem, f_of_t, x0=None) -> Trajectory:
@@ -61,10 +67,10 @@ def _startup_baselines(problem: Problem, progress) -> tuple[dict, object, float]
     optimal = _interp(tr.t, np.vstack([tr["f1"], tr["f2"]]))
     setup = bind(problem)
     grid = output_grid(problem, problem.mpc.t_end)
-    rope = design_rope_length(setup, grid, T)
+    mode = design_mode(setup, grid, T)
     best, best_sway = None, math.inf
-    for key, strat in baseline_strategies(setup, grid, T, rope).items():
-        if key not in SHAPER_KEYS:  # slip compensation would need the converter's filter
+    for key, strat in baseline_strategies(setup, grid, T, mode).items():
+        if key not in shaper_keys() or strat.program is None:
             continue
         f = strat.program.f0[:, None] + np.hstack(
             [np.zeros((2, 1)), np.cumsum(strat.program.rate * np.diff(grid), axis=1)]

@@ -9,20 +9,21 @@ from :data:`cranectl.analysis.metrics.DEFINITIONS`. The words and units are
 from __future__ import annotations
 
 from ..analysis.animation import build_animation
-from ..analysis.commandability import commandability
 from ..analysis.metrics import DEFINITIONS
 from ..analysis.plots import build_figures, render_png
 from ..io import json_text
 from ..optimal import commands_csv
 from ..problem import Problem
+from ..simulation import strategies as registry
 from . import report_content as rc
+from . import verdict as vd
 from .compare import LABELS, MAIN, TABLE_METRICS, Comparison
 from .report_content import format_value
 from .report_html import report_html
 from .report_md import report_markdown
 
 __all__ = [
-    "FIGURE_GROUPS",
+    "figure_groups",
     "comparison_figures",
     "comparison_json",
     "comparison_outputs",
@@ -42,38 +43,47 @@ def comparison_json(problem: Problem, comp: Comparison) -> dict:
         "final_time_s": comp.final_time,
         "hold_s": float(comp.trajectories["optimal"].t[-1] - comp.final_time),
         "design_rope_length_m": comp.design_rope_length,
+        "shaper_design": vd.shaper_design(comp, problem),
+        "left_out": dict(comp.left_out),
         "metrics": comp.table(),
-        "commandability": {
-            k: commandability(comp.trajectories[k], problem) for k in comp.strategies
-        },
+        "commandability": {k: comp.commandability[k] for k in comp.strategies},
+        "best_baseline": comp.best_baseline,
         "definitions": {m: DEFINITIONS[m] for m in TABLE_METRICS},
-        "verdict": " ".join(rc.verdict(comp)).replace("**", ""),
+        "verdict": " ".join(vd.verdict(comp)).replace("**", ""),
+        "recommendation": vd.recommendation(comp).replace("**", ""),
         "solver": comp.optimal.solver_summary(),
     }
 
 
-#: Figure groups of a comparison: file prefix, strategies overlaid, figures (None: all).
-FIGURE_GROUPS = (
-    ("", ("dol", "ramp", "optimal", "robust_optimal"), None),
-    (
-        "shapers_",
-        ("ramp", "s_curve", "zv", "zvd", "ei", "optimal"),
-        ("fig6_rope_deviation", "fig7_torques"),
-    ),
-    (
-        "slip_compensated_",
-        ("s_curve+sc", "zv+sc", "zvd+sc", "ei+sc", "optimal"),
-        ("fig6_rope_deviation", "fig7_torques"),
-    ),
-)
+#: The figures the shaper families get (the main group gets all).
+FAMILY_FIGURES = ("fig6_rope_deviation", "fig7_torques")
+
+
+def figure_groups(keys) -> tuple[tuple[str, tuple[str, ...], tuple[str, ...] | None], ...]:
+    """Figure groups of the strategies ``keys``, from their registered families: file prefix,
+    keys overlaid, figures (None: all). Main group: switch, ramp and optimal strategies;
+    ``shapers_``: the shapers against the linear ramp and optimal; ``slip_compensated_``:
+    every twin against optimal. Every key lands in at least one group."""
+    family = {k: registry.spec(k).family for k in keys}
+    twins = tuple(k for k in keys if registry.is_twin(k))
+    plain = [k for k in keys if k not in twins]
+    optimal = tuple(k for k in plain if family[k] == "optimal")
+    main = tuple(k for k in plain if family[k] in ("switch", "ramp", "optimal"))
+    ramps = tuple(k for k in plain if family[k] == "ramp")
+    shaped = tuple(k for k in plain if family[k] == "shaper")
+    return (
+        ("", main, None),
+        ("shapers_", ramps + shaped + optimal[:1], FAMILY_FIGURES),
+        ("slip_compensated_", twins + optimal[:1], FAMILY_FIGURES),
+    )
 
 
 def comparison_figures(comp: Comparison):
     """``(prefix, label -> trajectory, figure names)`` per group, legible overlays: the
-    paper's figures for the three main strategies, the sway and torques per family."""
-    for prefix, keys, names in FIGURE_GROUPS:
-        group = {LABELS[k]: comp.trajectories[k] for k in keys if k in comp.trajectories}
-        if len(group) > 1:
+    paper's figures for the main strategies, the sway and torques per family."""
+    for prefix, keys, names in figure_groups(comp.strategies):
+        group = {LABELS[k]: comp.trajectories[k] for k in keys}
+        if len(group) > 1 or (group and not prefix):
             yield prefix, group, names
 
 
@@ -109,4 +119,5 @@ def console_table(comp: Comparison) -> str:
             f"{(c.text + ('*' if c.best else '')):>{w}s}" for c, w in zip(cells, cols, strict=True)
         )
         lines.append(f"{row.label + ' [' + row.unit + ']':{width}s}  {text}")
-    return "\n".join([*lines, "(* best of the row)", "", *rc.verdict(comp)]).replace("**", "")
+    words = [*vd.verdict(comp), "", vd.recommendation(comp)]
+    return "\n".join([*lines, "(* best of the row)", "", *words]).replace("**", "")

@@ -42,6 +42,7 @@ ROWS: tuple[Row, ...] = (
     Row("energy_slew_J", "slewing energy, whole run", "kJ", 1e-3, True),
     Row("energy_hoist_J", "hoist energy, whole run (negative: regenerated)", "kJ", 1e-3, None),
     Row("final_time_s", "end of the manoeuvre", "s", 1, None),
+    Row("final_speed_slew_rad_s", "final column speed (the same manoeuvre)", "rad/s", 1, None),
 )
 
 
@@ -61,7 +62,7 @@ def engineering(value: float | None, digits: int = 3) -> str:
         return "—"
     if value == 0:
         return "0"
-    magnitude = math.floor(math.log10(abs(value)))
+    magnitude = math.floor(math.log10(abs(float(f"{value:.{digits - 1}e}"))))  # 0.9996 -> 1.00
     if magnitude < -3:
         text = f"{value:.{digits - 1}e}"
     else:
@@ -88,79 +89,18 @@ def table(comp: Comparison) -> list[tuple[Row, list[Cell]]]:
     return out
 
 
+#: Values within this fraction of the best tie with it (below the printed 3 digits: noise).
+TIE = 5e-3
+
+
 def _best(values: list[float | None], texts: list[str], lower: bool | None) -> set[int]:
     known = [k for k, v in enumerate(values) if v is not None]
     if lower is None or len(known) < 2:
         return set()
     pick = min if lower else max
-    target = texts[pick(known, key=lambda k: values[k])]
-    best = {k for k in known if texts[k] == target}
+    top = values[pick(known, key=lambda k: values[k])]
+    best = {k for k in known if abs(values[k] - top) <= TIE * abs(top)}
     return set() if len(best) == len(known) else best
-
-
-def _pct(new: float, old: float) -> str:
-    return f"{100 * (new - old) / abs(old):+.0f} %".replace("-", "−")
-
-
-def verdict(comp: Comparison) -> list[str]:
-    """Three or four sentences: which strategy, by how much, at what cost; computed from
-    the table, and saying so where a baseline wins."""
-    m = comp.table()
-    keys = [k for k in comp.strategies if k not in ("optimal", "robust_optimal")]
-    if "optimal" not in comp.strategies or not keys:
-        return []
-    label = LABELS.__getitem__
-    sway = m["residual_sway_rad"]
-    calm = m["calm_time_s"]
-    torque = m["peak_elastic_torque_slew_Nm"]
-    best_sway = min(keys, key=lambda k: sway[k])
-    T = comp.final_time
-    out = []
-    if sway["optimal"] < sway[best_sway]:
-        out.append(
-            f"**The optimal start-up is the one that ends calm**: residual sway "
-            f"{engineering(sway['optimal'] * 1e3)} mrad in the hold, "
-            f"{sway[best_sway] / sway['optimal']:.0f}× less than the best baseline "
-            f"({label(best_sway)}, {engineering(sway[best_sway] * 1e3)} mrad)."
-        )
-    else:
-        out.append(
-            f"**A baseline leaves less residual sway than the optimal start-up**: "
-            f"{label(best_sway)} {engineering(sway[best_sway] * 1e3)} mrad against "
-            f"{engineering(sway['optimal'] * 1e3)} mrad."
-        )
-    calmed = [k for k in keys if calm[k] is not None]
-    if calm["optimal"] is not None:
-        text = f"The load is calm from t = {engineering(calm['optimal'])} s"
-        if calmed:
-            first = min(calmed, key=lambda k: calm[k])
-            gap = calm[first] - calm["optimal"]
-            text += (
-                f", {engineering(abs(gap))} s {'sooner' if gap > 0 else 'later'} than the "
-                f"first baseline to calm ({label(first)}, {engineering(calm[first])} s)."
-            )
-        out.append(text + ("" if calmed else "; no baseline calms within the run."))
-    low = min(keys, key=lambda k: torque[k])
-    kn = 1e-3
-    cost = f"The cost: a peak slewing elastic torque of {engineering(torque['optimal'] * kn)} kN·m"
-    if "dol" in keys:
-        cost += f" ({_pct(torque['optimal'], torque['dol'])} against direct-on-line)"
-    if torque[low] < torque["optimal"]:
-        cost += (
-            f"; **{label(low)} has the lower peak ({engineering(torque[low] * kn)} kN·m)**, "
-            f"because it is not finished at {T:g} s: its load still swings "
-            f"{engineering(sway[low] * 1e3)} mrad in the hold."
-        )
-    else:
-        cost += ", the lowest of all strategies."
-    out.append(cost)
-    energy = m["energy_slew_J"]
-    if "ramp" in keys:
-        out.append(
-            f"Slewing energy over the run: {engineering(energy['optimal'] * kn)} kJ, "
-            f"{_pct(energy['optimal'], energy['ramp'])} against the linear ramp."
-        )
-    return out
 
 
 def setup_lines(problem: Problem, comp: Comparison) -> list[str]:
@@ -178,10 +118,21 @@ def setup_lines(problem: Problem, comp: Comparison) -> list[str]:
         f"**Crane**: load {c.m:g} kg on {problem.initial.u0:g} m of rope ({c.n:g} falls), "
         f"outreach {c.z:g} m, pendulum period {problem.pendulum_period:.2f} s; slewing motor "
         f"{rated[0]:.1f} kN·m rated at the column, hoist motor {rated[1]:.2f} kN·m at the drum.",
-        f"**Baselines**: shapers and S-ramp designed for a rope length of "
-        f"{comp.design_rope_length:.2f} m (the linear ramp's at mid-manoeuvre); "
-        "“+ slip comp.”: the converter's slip compensation on.",
+        f"**Baselines**: shapers and S-ramp designed on the sway mode identified on the "
+        f"linearised crane at mid-manoeuvre (rope length {comp.design_rope_length:.2f} m, "
+        f"ω = {comp.design.frequency:.3g} rad/s, ζ = {comp.design.damping_ratio:.2f}, drive "
+        "coupling included); “+ slip comp.”: the converter's slip compensation on, the "
+        "references rescaled so the crane ends at the same speed as the others; "
+        + _commandable_words(comp),
     ]
+
+
+def _commandable_words(comp: Comparison) -> str:
+    bad = [LABELS[k] for k in comp.strategies if not comp.commandability[k]["commandable"]]
+    text = "every strategy is commandable (stable Kloss branch, references in range)"
+    if bad:
+        text = f"not commandable: {', '.join(bad)}; the others are"
+    return text + "."
 
 
 def solver_line(comp: Comparison) -> str:

@@ -15,6 +15,7 @@ from datetime import date
 from ..analysis.metrics import DEFINITIONS
 from ..problem import Problem
 from . import report_content as rc
+from . import verdict as vd
 from .compare import LABELS, Comparison
 
 _MIME = {"png": "image/png", "gif": "image/gif", "svg": "image/svg+xml"}
@@ -128,7 +129,8 @@ def report_html(problem: Problem, comp: Comparison, figures: dict[str, bytes]) -
 <a href="#figures">Figures</a>{nav_figs}<a href="#parameters">Parameters</a></nav>
 <main>
 <h1>{esc(problem.name)}: optimal start-up against {len(comp.strategies) - 1} baselines</h1>
-<section id="verdict" class="card verdict"><p>{_inline(" ".join(rc.verdict(comp)))}</p></section>
+<section id="verdict" class="card verdict"><p>{_inline(" ".join(vd.verdict(comp)))}</p>
+<p>{_inline(vd.recommendation(comp))}</p></section>
 <section id="setup"><h2>Set-up</h2><ul class="setup">{setup}</ul></section>
 <section id="results"><h2>Results</h2>
 <p class="muted">Best value of each row highlighted (lower is better; rows without a figure of

@@ -11,6 +11,7 @@ from datetime import date
 from ..analysis.metrics import DEFINITIONS
 from ..problem import Problem
 from . import report_content as rc
+from . import verdict as vd
 from .compare import LABELS, Comparison
 
 
@@ -19,7 +20,9 @@ def report_markdown(problem: Problem, comp: Comparison, figures: list[str]) -> s
     lines = [
         f"# {problem.name}: optimal start-up against {len(comp.strategies) - 1} baselines",
         "",
-        *[" ".join(rc.verdict(comp))],
+        *[" ".join(vd.verdict(comp))],
+        "",
+        vd.recommendation(comp),
         "",
         *[f"- {line}" for line in rc.setup_lines(problem, comp)],
         "",

@@ -22,7 +22,8 @@ from ..optimal import Optimizer
 from ..optimal.robust import RobustOptimizer
 from ..problem import Problem, bind
 from ..simulation import SupplyProgram, run_program, simulator_for
-from ..simulation.strategies import Strategy, baseline_strategies, design_rope_length
+from ..simulation.baselines import baseline_strategies, design_mode
+from ..simulation.strategies import Strategy
 from .compare import LABELS
 from .engine import EngineOptions, TaskFailure, run_tasks
 from .ranges import parse_values
@@ -63,7 +64,8 @@ def nominal_strategies(problem: Problem, verbose: bool = False):
     result = Optimizer(problem, verbose=verbose).solve()
     T, grid = result.final_time, result.trajectory.t
     setup = bind(problem)
-    strategies = baseline_strategies(setup, grid, T, design_rope_length(setup, grid, T))
+    built = baseline_strategies(setup, grid, T, design_mode(setup, grid, T))
+    strategies = {k: s for k, s in built.items() if s.program is not None}
     refs = np.vstack([result.trajectory["f1"], result.trajectory["f2"]])
     optimal = SupplyProgram.from_samples(grid, refs)
     strategies["optimal"] = Strategy("optimal", LABELS["optimal"], optimal, False)

@@ -1,0 +1,177 @@
+"""The verdict and the recommendation of a comparison, computed from its numbers.
+
+The baseline to beat is the best *commandable* one (:attr:`Comparison.best_baseline`: the
+least residual sway among the baselines whose re-simulation stays on the motors' stable Kloss
+branch with references in the converter's range); a baseline that is not commandable
+(direct-on-line: the motor starts at slip 1, far beyond the critical slip) is shown and named
+for what it is. The trade-offs (peak sway, torques, energy) are stated where the optimal
+start-up loses them.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..problem import Problem
+from .compare import LABELS, Comparison
+from .report_content import engineering
+
+_KILO = 1e-3
+_MILLI = 1e3
+
+
+def _pct(new: float, old: float) -> str:
+    return f"{100 * (new - old) / abs(old):+.0f} %".replace("-", "−")
+
+
+def _mrad(value: float | None) -> str:
+    return "—" if value is None else f"{engineering(value * _MILLI)} mrad"
+
+
+def _why_not(check: dict) -> str:
+    """Why a strategy is not commandable, in an engineer's words."""
+    words = {"slew": "slewing", "hoist": "hoist"}
+    parts = [
+        f"the {words[name]} motor {check[f'max_slip_ratio_{name}']:.1f}×"
+        for name in ("slew", "hoist")
+        if check[f"max_slip_ratio_{name}"] >= 1
+    ]
+    if not parts:
+        return f"its reference reaches {check['max_reference_Hz']:.4g} Hz, beyond the range"
+    return f"{' and '.join(parts)} its critical slip, on the unstable side of the Kloss curve"
+
+
+def verdict(comp: Comparison) -> list[str]:
+    """Sentences: which strategy, by how much against the best commandable baseline, what
+    is not commandable, and the trade-offs; saying so where a baseline wins."""
+    m = comp.table()
+    keys = comp.baselines
+    if "optimal" not in comp.strategies or not keys:
+        return []
+    sway, calm = m["residual_sway_rad"], m["calm_time_s"]
+    best = comp.best_baseline
+    out = [_headline(comp, best)]
+    bad = [k for k in keys if not comp.commandability[k]["commandable"]]
+    if bad:
+        out.append(
+            "Shown for reference, not a command a converter can give: "
+            + "; ".join(
+                f"{LABELS[k]} ({_mrad(sway[k])}: {_why_not(comp.commandability[k])})" for k in bad
+            )
+            + "."
+        )
+    good = [k for k in keys if k not in bad]
+    calmed = [k for k in good if calm[k] is not None]
+    if calm["optimal"] is not None:
+        text = f"The load is calm from t = {engineering(calm['optimal'])} s"
+        if calmed:
+            first = min(calmed, key=lambda k: calm[k])
+            gap = calm[first] - calm["optimal"]
+            text += (
+                f", {engineering(abs(gap))} s {'sooner' if gap > 0 else 'later'} than the "
+                f"first commandable baseline to calm ({LABELS[first]}, "
+                f"{engineering(calm[first])} s)."
+            )
+        out.append(text + ("" if calmed else "; no commandable baseline calms within the run."))
+    if best is not None:
+        out += _trade_offs(comp, best, good)
+    return out
+
+
+def _headline(comp: Comparison, best: str | None) -> str:
+    sway = comp.table()["residual_sway_rad"]
+    if best is None:
+        return (
+            f"**No baseline is commandable**; the optimal start-up leaves "
+            f"{_mrad(sway['optimal'])} of residual sway in the hold."
+        )
+    if sway["optimal"] < sway[best]:
+        return (
+            f"**The optimal start-up is the one that ends calm**: residual sway "
+            f"{_mrad(sway['optimal'])} in the hold, {sway[best] / sway['optimal']:.0f}× less "
+            f"than the best commandable baseline ({LABELS[best]}, {_mrad(sway[best])})."
+        )
+    return (
+        f"**A commandable baseline leaves less residual sway than the optimal start-up**: "
+        f"{LABELS[best]} {_mrad(sway[best])} against {_mrad(sway['optimal'])}."
+    )
+
+
+def _trade_offs(comp: Comparison, best: str, good: list[str]) -> list[str]:
+    """Peak sway, torques and energy of the optimal against the best commandable baseline."""
+    m = comp.table()
+    peak, torque = m["peak_sway_rad"], m["peak_elastic_torque_slew_Nm"]
+    drive, energy = m["peak_drive_torque_slew_Nm"], m["energy_slew_J"]
+    out = []
+    calmest = min(good, key=lambda k: peak[k])
+    text = (
+        f"Peak sway during the manoeuvre: {_mrad(peak['optimal'])} against "
+        f"{_mrad(peak[best])} for {LABELS[best]}"
+    )
+    if peak[calmest] < peak["optimal"]:
+        text += f"; **{LABELS[calmest]} swings least on the way ({_mrad(peak[calmest])})**"
+    out.append(text + ".")
+    low = min(good, key=lambda k: torque[k])
+    text = (
+        f"Peak slewing elastic torque {engineering(torque['optimal'] * _KILO)} kN·m "
+        f"({_pct(torque['optimal'], torque[best])} against {LABELS[best]}), peak drive torque "
+        f"{engineering(drive['optimal'] * _KILO)} kN·m "
+        f"({_pct(drive['optimal'], drive[best])})"
+    )
+    if torque[low] < torque["optimal"]:
+        text += (
+            f"; **{LABELS[low]} has the lowest elastic peak ({engineering(torque[low] * _KILO)} "
+            f"kN·m)** and leaves {_mrad(m['residual_sway_rad'][low])} in the hold"
+        )
+    out.append(text + ".")
+    if "ramp" in m["energy_slew_J"]:
+        out.append(
+            f"Slewing energy over the run: {engineering(energy['optimal'] * _KILO)} kJ, "
+            f"{_pct(energy['optimal'], energy['ramp'])} against the linear ramp."
+        )
+    return out
+
+
+def recommendation(comp: Comparison) -> str:
+    """One paragraph: what to load into the converters, and the fallback with its cost."""
+    best = comp.best_baseline
+    if "optimal" not in comp.strategies or best is None:
+        return ""
+    m, mode = comp.table(), comp.design
+    sway, calm, torque = m["residual_sway_rad"], m["calm_time_s"], m["peak_elastic_torque_slew_Nm"]
+    opt_ok = comp.commandability["optimal"]["commandable"]
+    text = (
+        "**Recommendation**: load `commands.csv` (the optimal references as breakpoints of "
+        "piecewise-linear ramps) into the slewing and hoist converters"
+        + ("" if opt_ok else " (note: its re-simulation leaves the commandable range)")
+        + ". If a converter cannot take a reference table, set the "
+        f"{LABELS[best]} designed on the identified sway mode (ω = "
+        f"{mode.frequency:.3g} rad/s, ζ = {mode.damping_ratio:.2f} at u = "
+        f"{mode.rope_length:.3g} m): it costs {_mrad(sway[best])} of residual sway against "
+        f"{_mrad(sway['optimal'])}"
+    )
+    if calm[best] is None:
+        text += ", a load that is not calm within the run"
+    elif calm["optimal"] is not None:
+        text += f", calm {engineering(calm[best] - calm['optimal'])} s later"
+    return text + (
+        f", with a peak slewing elastic torque of {engineering(torque[best] * _KILO)} kN·m "
+        f"against {engineering(torque['optimal'] * _KILO)}."
+    )
+
+
+def shaper_design(comp: Comparison, problem: Problem) -> dict:
+    """``comparison.json``'s ``shaper_design``: the identified mode the shapers are set on,
+    and for comparison the rope's damping of the pendulum alone, ``b / (2 m u √(g u))``."""
+    mode, c = comp.design, problem.crane
+    u = mode.rope_length
+    return {
+        "rope_length_m": mode.rope_length,
+        "slew_speed_rad_s": mode.slew_speed,
+        "frequency_rad_s": mode.frequency,
+        "damping_ratio": mode.damping_ratio,
+        "damped_frequency_rad_s": mode.damped_frequency,
+        "tangential_share": mode.tangential_share,
+        "pendulum_frequency_rad_s": mode.pendulum_frequency,
+        "pendulum_damping_ratio": c.b / (2 * c.m * u * math.sqrt(c.g * u)),
+    }
