@@ -87,7 +87,8 @@ simulation:
 # The optimal start-up (cranectl optimize / compare). The issue asked for <= 15 s; with the
 # elastic torque held to 85 kN m and the sway to 0.03 rad that is not reachable for this
 # crane: the minimum time under those bounds (free final time, residual sway <= 1e-3 rad)
-# is 17.1 s (README, "Baseline vs optimal"), so the start-up is given 20 s.
+# is 16.75 s, 14.09 s without them (README, the lexicographic minimum-time table), so the
+# start-up is given 20 s.
 optimal:
   kind: startup
   final_time: 20        # s

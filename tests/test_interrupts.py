@@ -112,6 +112,8 @@ def test_interrupted_solve_exits_130_at_once(tmp_path, verb, marker, delay):
     run = Run([verb, PAPER, "--out", out, "--progress"])
     run.wait_for("stdout", marker)
     assert_clean_interrupt(*run.interrupt(after=delay), out, "nothing was written")
+    # an interrupted IPOPT is not an infeasible problem: no "failed", no hint solve
+    assert not [ln for ln in run.lines["stdout"] if "failed" in ln or "shortest" in ln]
 
 
 @pytest.mark.parametrize("delay", [0.2, 1.0, 2.5])

@@ -158,6 +158,8 @@ def test_html_is_one_self_contained_file_with_a_responsive_layout(files):
     for _, data in uris:
         Image.open(io.BytesIO(base64.b64decode(data))).verify()
     assert "<td class='best'>" in page
+    assert "right:0" not in page  # no sticky column covering the ones scrolled under it
+    assert "overflow-wrap:anywhere" not in page and ".<wbr>" in page  # keys break at dots
 
 
 def _chromium() -> str | None:

@@ -40,10 +40,11 @@ def test_debug_is_accepted_before_and_after_the_verb():
 
 
 def test_the_motor_data_warning_is_shown_once_and_silenced_by_quiet(tmp_path):
-    done = run_cli("simulate", PAPER, "--out", tmp_path / "a", *SHORT)
+    odd = ("--set", "motors.hoist.overload=3")  # set, but ignored by torque_ratio
+    done = run_cli("simulate", PAPER, "--out", tmp_path / "a", *SHORT, *odd)
     assert done.returncode == EXIT_OK, done.stderr
-    assert done.stderr.count("warning: motors.slew: overload = 2.8") == 1
-    quiet = run_cli("simulate", PAPER, "--out", tmp_path / "b", *SHORT, "--quiet")
+    assert done.stderr.count("warning: motors.hoist: overload = 3") == 1
+    quiet = run_cli("simulate", PAPER, "--out", tmp_path / "b", *SHORT, *odd, "--quiet")
     assert quiet.returncode == EXIT_OK and quiet.stderr == "" and quiet.stdout == ""
 
 

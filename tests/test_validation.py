@@ -12,6 +12,7 @@ import copy
 import os
 import subprocess
 import sys
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -373,13 +374,33 @@ def test_parse_problem_refuses_extends():
 # --- warnings and YAML 1.1 quirks -----------------------------------------------------------
 
 
-def test_lambda_warning_names_both_numbers():
-    res = run_cli("check", PAPER)
+@pytest.mark.parametrize("name", sorted(p.name for p in PAPER.parent.glob("*.yaml")))
+def test_no_shipped_problem_file_warns(name):
+    """paper_startup chooses critical_slip_from: overload on purpose (the paper's λ = 2.8
+    against M_cr/M_n = 2.31): a deliberate choice is not warned about."""
+    res = run_cli("check", PAPER.parent / name)
     assert res.returncode == EXIT_OK, res.stderr
-    assert "Traceback" not in res.stderr
+    assert "warning" not in res.stderr and "Traceback" not in res.stderr
+
+
+@pytest.mark.parametrize("u0", ["5000", "40", "0.01"])
+def test_a_rope_that_cannot_hang_under_the_boom_tip_is_refused(u0):
+    res = run_cli("check", PAPER, "--set", f"initial.u0={u0}")
+    assert res.returncode == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith("error: initial.u0: ") and f"is {u0} m" in line
+    assert ("boom-tip height 40 m" in line) == (float(u0) >= 40)
+
+
+def test_a_changed_crane_with_the_papers_calibration_is_told_what_to_recalibrate():
+    res = run_cli("check", PAPER, "--set", "crane.m=5000", "--set", "crane.z=30")
+    assert res.returncode == EXIT_OK, res.stderr
     (line,) = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
-    assert "motors.slew" in line
-    assert "overload = 2.8" in line and "M_cr/M_n = 2.31" in line
+    assert "crane.m, crane.z differ" in line
+    assert "recalibrate crane.I3, crane.C1, crane.M0" in line
+    mine = ["crane.m=5000", "crane.I3=3e6", "crane.C1=5e6", "crane.M0=30000"]
+    res = run_cli("check", PAPER, *sum((["--set", s] for s in mine), []))
+    assert res.returncode == EXIT_OK and "warning" not in res.stderr
 
 
 def test_lambda_warning_for_torque_ratio(tmp_path):
@@ -411,7 +432,8 @@ def test_yaml11_exponents_without_dot_are_numbers(tmp_path):
 
     from cranectl.problem import load_problem
 
-    with pytest.warns(UserWarning, match="overload"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the paper's deliberate λ choice warns no more
         p = load_problem(path, ["crane.C2=1.50796e5"])
     assert (p.crane.b1, p.crane.b2, p.crane.b, p.crane.m, p.crane.C2) == (
         1e5,

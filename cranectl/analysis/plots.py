@@ -348,7 +348,9 @@ def build_front_figure(
     ax.set_ylabel("peak slewing elastic torque [kN m]")
     ax.set_title("Pareto fronts: lower left is better (one point per manoeuvre time)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small", ncol=2)
+    # beside the axes, not over them: inside, the legend covered a point of a front
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    fig.set_size_inches(fig.get_size_inches()[0] + 3.0, fig.get_size_inches()[1])
     fig.tight_layout()
     return fig
 

@@ -22,13 +22,16 @@ class ProgressBar:
 
     On a terminal the bar is redrawn in place; otherwise (a log file) one line per update.
     The ETA extrapolates the rate of the tasks computed in this run (``reused`` ones, found
-    on disk, do not count).
+    on disk, do not count) since ``start`` (a :func:`time.perf_counter` value; default: now),
+    which must be when the work began, not when its first task came back.
     """
 
-    def __init__(self, total: int, stream: TextIO = sys.stderr, width: int = 24):
+    def __init__(
+        self, total: int, stream: TextIO = sys.stderr, width: int = 24, start: float | None = None
+    ):
         self.total, self.stream, self.width = total, stream, width
         self.done = self.failed = self.reused = 0
-        self.start = time.perf_counter()
+        self.start = time.perf_counter() if start is None else start
         self.tty = bool(getattr(stream, "isatty", lambda: False)())
 
     def update(self, failed: bool = False, reused: bool = False, note: str = "") -> None:
@@ -79,10 +82,11 @@ def bar_callback(
     if quiet:
         return None
     bar: list[ProgressBar] = []
+    start = time.perf_counter()  # the study starts now; its first entry comes back later
 
     def show(entry: dict) -> None:
-        if not bar:
-            bar.append(ProgressBar(entry["total"], stream or sys.stderr))
+        if not bar:  # the total is known with the first entry, the start time is not
+            bar.append(ProgressBar(entry["total"], stream or sys.stderr, start=start))
         bar[0].update(failed=failed(entry), reused=bool(entry.get("reused")), note=note(entry))
 
     return show

@@ -35,9 +35,14 @@ def run_cli(args: argparse.Namespace) -> int:
     out.commit()
     for key, m in data["metrics"].items():
         say(f"{key:>20s}: residual sway {m['residual_sway_rad']:.3g} rad, "
-            f"calm {m['calm_time_s']} s")  # fmt: skip
+            f"calm {_seconds(m['calm_time_s'])}")  # fmt: skip
     say(f"step time median {data['step_time_median_s']:.3g} s, "
         f"p99 {data['step_time_p99_s']:.3g} s, max {data['step_time_max_s']:.3g} s "
         f"(sample {data['sample_time_s']} s); "
         f"{len(data['fallbacks'])} fallbacks")  # fmt: skip
     return errors.EXIT_OK
+
+
+def _seconds(value: float | None) -> str:
+    """A time for the terminal: ``26.7 s``, or ``never`` (not reached within the run)."""
+    return "never" if value is None else f"{value:.3g} s"

@@ -103,7 +103,11 @@ def _add_run_verbs(sub) -> None:
     _backend_arguments(opt)
     opt.set_defaults(run=cmd_optimize)
 
-    cmp_ = sub.add_parser("compare", help="direct-on-line vs linear ramp vs optimal: report")
+    cmp_ = sub.add_parser(
+        "compare",
+        help="the optimal start-up against every baseline (direct-on-line, ramps, damped "
+        "shapers, slip compensation): report",
+    )
     _common(cmp_)
     cmp_.add_argument("--out", required=True, type=Path, help="output folder")
     cmp_.add_argument("--progress", action="store_true", help="show IPOPT's iterations")

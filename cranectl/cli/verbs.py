@@ -104,6 +104,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from ..studies.ranges import parse_values
     from ..studies.sweep import (
         dominance,
+        dominance_words,
         interrupted_note,
         no_solution_message,
         pareto_fronts,
@@ -131,8 +132,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out.figures({"fronts": build_front_figure(fronts, LABELS)})
     out.commit()
     _say(args, sweep_markdown(points))
-    verdict = "holds" if check.get("holds") else "does NOT hold"
-    _say(args, f"optimal front dominates every baseline point (calm 15-40 s): {verdict}")
+    words = dominance_words(check)
+    _say(args, f"optimal front dominates every baseline point (calm 15-40 s): {words}")
     _say(args, f"wrote sweep.json, sweep.md, tradeoff.png, fronts.png and points/ to {args.out}")
     if not solved_count(points):  # the files say so too; the exit code must
         raise errors.OCPError(no_solution_message(args.final_time))

@@ -69,20 +69,25 @@ def rest(model: CraneModel, p: np.ndarray, u: float) -> SteadyMotion:
     return SteadyMotion(x=xs, tau=sol[4:6], slew_speed=0.0, lowering_speed=0.0)
 
 
-def steady_motion(model: CraneModel, p: np.ndarray, u: float, f_supply) -> SteadyMotion:
+def steady_motion(
+    model: CraneModel, p: np.ndarray, u: float, f_supply, x_rate: float = 0.0
+) -> SteadyMotion:
     """Steady slewing and lowering driven by the motors at supply frequencies ``f_supply``.
 
     Unknowns ``(α, β, ψ, x, Ω, U)`` with ``φ = 0``, ``u`` given and
-    ``q̇ = (Ω, nU/r, Ω, Ω, 0, U)`` solve ``q̈ = 0``: drive and column at one speed, the
-    transmission carrying the resistance, the load at its centrifugal equilibrium with zero
-    sway rate, the drum paying out rope at the steady lowering speed.
+    ``q̇ = (Ω, nU/r, Ω, Ω, ẋ, U)`` solve ``q̈ = 0``: drive and column at one speed, the
+    transmission carrying the resistance, the load at its centrifugal equilibrium, the drum
+    paying out rope at the steady lowering speed. ``x_rate`` is the load's radial speed
+    ``ẋ`` [m/s] (0: the load at a fixed radius; while the rope pays out the centrifugal
+    radius grows, ``ẋ = (dx/du) U``, and the Coriolis force ``2 m Ω ẋ`` then tilts the rope
+    tangentially, ``ν_t ≈ 2Ωẋ/g``, which ``ψ`` carries).
     """
     pd = dict(zip(model.parameter_names, p, strict=True))
     w = ca.SX.sym("w", 6)
     dummy = ca.SX.sym("dummy")
     omega, U = w[4], w[5]
     q = ca.vertcat(w[0], w[1], 0, w[2], w[3], u)
-    qd = ca.vertcat(omega, pd["n"] * U / pd["r"], omega, omega, 0, U)
+    qd = ca.vertcat(omega, pd["n"] * U / pd["r"], omega, omega, float(x_rate), U)
     x = ca.vertcat(q, qd)
     f_supply = np.asarray(f_supply, dtype=float)
     qdd = model.f(x, f_supply, p)[6:]

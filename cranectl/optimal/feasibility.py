@@ -14,6 +14,7 @@ from collections.abc import Callable
 from typing import TypeVar
 
 from ..errors import CraneError, OCPError
+from ..io import INTERRUPTS
 from ..problem import Problem
 from .optimizer import Optimizer
 
@@ -47,7 +48,8 @@ def with_hint(problem: Problem, solve: Callable[[], R], say: Callable[[str], Non
     try:
         return solve()
     except OCPError as exc:
-        if problem.optimal is None or problem.optimal.free_final_time:
+        # Ctrl-C stops IPOPT with an error too: that is an interrupt, not an infeasibility
+        if problem.optimal is None or problem.optimal.free_final_time or INTERRUPTS.requested:
             raise
         say("the optimal control problem failed; looking for the shortest feasible time ...")
         raise OCPError(f"{exc}.{infeasible_hint(problem)}") from None

@@ -74,6 +74,9 @@ class Crane:
     n: float = _pos("-", "tackle multiplicity", "positive_int")
     g: float = _pos("m/s^2", "gravitational acceleration")
     M0: float = _pos("N m", "resistance torque in the slewing part at the column axis", "nonneg")
+    tip_height: float | None = _pos(
+        "m", "height of the boom tip above the ground (not given: the outreach z)", default=None
+    )
 
 
 @dataclass(frozen=True)

@@ -25,6 +25,10 @@ def check_physics(p: Problem) -> None:
             f"static stretch m g/(n C2) = {stretch:.4g} m (crane.m, crane.n, crane.C2): "
             "expected a longer rope or a stiffer one",
         )
+    _check_rope(p)
+    recalibrate = calibration_warning(p)
+    if recalibrate:
+        warnings.warn(recalibrate, stacklevel=4)
     s = p.simulation
     if s.dt > s.t_end:
         raise ProblemError("simulation.dt", f"is {s.dt:g} s; must not exceed t_end = {s.t_end:g} s")
@@ -57,17 +61,64 @@ def _check_motor(motors: Motors, name: str) -> None:
                 f"{key}.overload", f"is {m.overload:g}; the overload ratio lambda must be > 1"
             )
         ratio = m.M_cr / m.M_n
-        if abs(m.overload - ratio) > 0.01 * ratio:
-            used = "overload" if m.critical_slip_from == "overload" else "M_cr/M_n"
+        # critical_slip_from: overload is a deliberate choice (the paper's printed λ), not
+        # a slip of the pen: only an overload the file sets and the model ignores warns
+        if abs(m.overload - ratio) > 0.01 * ratio and m.critical_slip_from != "overload":
             warnings.warn(
-                f"{key}: overload = {m.overload:g} but M_cr/M_n = {ratio:.3g}; "
-                f"the critical slip uses {used} ({key}.critical_slip_from)",
+                f"{key}: overload = {m.overload:g} is ignored, the critical slip uses "
+                f"M_cr/M_n = {ratio:.3g} ({key}.critical_slip_from: torque_ratio)",
                 stacklevel=4,
             )
     elif m.critical_slip_from == "overload":
         raise ProblemError(
             f"{key}.overload", "missing (critical_slip_from is 'overload'; expected lambda > 1)"
         )
+
+
+#: Shortest rope the point-mass pendulum of the model stands for [m].
+MIN_ROPE = 0.25
+#: The paper's crane: the calibrated keys and the geometry they were calibrated for.
+PAPER_CALIBRATION = {"I3": 4920738.85, "C1": 6626669.045, "M0": 35983.0}
+PAPER_GEOMETRY = {"crane.m": 2000.0, "crane.z": 40.0, "initial.u0": 20.0}
+
+
+def _check_rope(p: Problem) -> None:
+    """The load hangs between the boom tip and the ground: ``1 m ≤ u0 < tip height``."""
+    u0, c = p.initial.u0, p.crane
+    height = c.tip_height if c.tip_height is not None else c.z
+    where = "crane.tip_height" if c.tip_height is not None else "no crane.tip_height: crane.z"
+    if u0 >= height:
+        raise ProblemError(
+            "initial.u0",
+            f"is {u0:g} m; the load would hang below the ground: the rope must be shorter "
+            f"than the boom-tip height {height:g} m ({where})",
+        )
+    if u0 < MIN_ROPE:
+        raise ProblemError(
+            "initial.u0",
+            f"is {u0:g} m; at least {MIN_ROPE:g} m of rope must hang below the boom tip (the "
+            "model's load is a point mass on a pendulum)",
+        )
+
+
+def calibration_warning(p: Problem) -> str | None:
+    """A crane whose mass, outreach or rope changed while I₃, C₁ and M₀ keep the paper's
+    calibrated values (I₃ includes the paper's boom, M₀ was calibrated on its steady 0.07
+    rad/s): the keys to recalibrate, in one sentence; None when nothing needs it."""
+    values = {"crane.m": p.crane.m, "crane.z": p.crane.z, "initial.u0": p.initial.u0}
+    changed = [k for k, v in values.items() if not math.isclose(v, PAPER_GEOMETRY[k], rel_tol=1e-9)]  # noqa: E501
+    kept = [
+        f"crane.{k}"
+        for k, v in PAPER_CALIBRATION.items()
+        if math.isclose(getattr(p.crane, k), v, rel_tol=1e-9)
+    ]
+    if not changed or not kept:
+        return None
+    return (
+        f"{', '.join(changed)} differ from the paper's crane but {', '.join(kept)} keep its "
+        "calibration (I3 with the paper's boom, C1 its transmission, M0 fitted to its steady "
+        f"0.07 rad/s): recalibrate {', '.join(kept)} for this crane"
+    )
 
 
 def _check_steady_possible(p: Problem) -> None:

@@ -12,7 +12,10 @@ from ..errors import ProblemError
 from ..model import CraneModel, equilibrium
 
 #: Keys of :func:`steady_reference` (``nu_r_du`` and ``u`` only while lowering goes on).
-STEADY_KEYS = ("phi_dot", "alpha_dot", "u_dot", "nu_r", "nu", "M_el1", "M_el2", "M1", "M2", "P1")
+STEADY_KEYS = (
+    "phi_dot", "alpha_dot", "u_dot", "x_dot", "nu_r", "nu_t", "nu", "M_el1", "M_el2", "M1", "M2",
+    "P1",
+)  # fmt: skip
 
 
 def steady_reference(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) -> dict:
@@ -21,22 +24,32 @@ def steady_reference(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) 
     Returns the model's outputs in that motion (:data:`STEADY_KEYS`), and the slope
     ``nu_r_du`` of the steady radial sway with the rope length; empty if the model has
     no steady motion there.
+
+    While the rope pays out (``U = u̇ ≠ 0``) the centrifugal radius grows with it: the motion
+    is solved again with the load's radial speed ``ẋ = (dx/du) U`` (from the radii at ``u``
+    and ``u − δu``), which gives the Coriolis tilt ``ν_t ≈ 2Ωẋ/g`` and the rope damping's
+    share of ``ν_r``.
     """
+    du, u = 0.5, float(u)
     try:
-        st = equilibrium.steady_motion(model, p, float(u), f)
+        st = equilibrium.steady_motion(model, p, u, f)
     except ProblemError:
         return {}
+    try:
+        shorter = equilibrium.steady_motion(model, p, u - du, f)
+    except ProblemError:
+        shorter = None
+    if shorter is not None and st.lowering_speed != 0:
+        x_rate = (model.state(st.x).x - model.state(shorter.x).x) / du * st.lowering_speed
+        st = equilibrium.steady_motion(model, p, u, f, x_rate=x_rate)
+        shorter = equilibrium.steady_motion(model, p, u - du, f, x_rate=x_rate)
     y = np.array(model.outputs(st.x, st.tau, p)).ravel()
     out = dict(zip(model.output_names, y, strict=True))
     summary = {k: float(out[k]) for k in STEADY_KEYS}
-    # While lowering goes on, the steady sway position moves with the rope length; its
-    # slope lets the metrics follow it (ν_r,ss(u) = ν_r,ss(u_end) + slope (u − u_end)).
-    du = 0.5
-    try:
-        st2 = equilibrium.steady_motion(model, p, float(u) - du, f)
-        z = p[model.parameter_names.index("z")]
-        summary["nu_r_du"] = (summary["nu_r"] - (st2.x[4] - z) / (float(u) - du)) / du
-        summary["u"] = float(u)
-    except ProblemError:
-        pass
+    if shorter is not None:
+        # While lowering goes on, the steady sway position moves with the rope length; its
+        # slope lets the metrics follow it (ν_r,ss(u) = ν_r,ss(u_end) + slope (u − u_end)).
+        z = model.params(p).z
+        summary["nu_r_du"] = (summary["nu_r"] - (model.state(shorter.x).x - z) / (u - du)) / du
+        summary["u"] = u
     return summary

@@ -14,6 +14,7 @@ from typing import NamedTuple
 from ..analysis.metrics import CALM_SWAY
 from ..problem import Problem
 from ..problem.reference import key_rows
+from ..problem.validation import calibration_warning
 from .compare import LABELS, MAIN, Comparison
 
 
@@ -110,7 +111,9 @@ def setup_lines(problem: Problem, comp: Comparison) -> list[str]:
     kind = problem.optimal.kind if problem.optimal else "startup"
     word = {"startup": "start-up", "braking": "braking"}.get(kind, kind)
     rated = (s.i * s.eta * s.M_n / 1e3, h.i * h.eta * h.M_n / 1e3)
-    return [
+    recalibrate = calibration_warning(problem)
+    warning = [f"**Calibration warning**: {recalibrate}."] if recalibrate else []
+    return warning + [
         f"**Manoeuvre**: {word} in {comp.final_time:g} s (every strategy but direct-on-line, "
         f"which switches at t = 0), then a hold of {hold:.1f} s "
         f"({hold / problem.pendulum_period:.1f} pendulum periods) with the references held; "
@@ -157,8 +160,7 @@ CAPTIONS = {
     "load_motion": (
         "The load seen from above and from the side",
         "its offset from the boom tip in the boom's frame (left) and the rope seen along the "
-        "boom (right), at 4× real time; the optimal load comes to rest, the others keep "
-        "swinging.",
+        "boom (right), at 4× real time.",
     ),
     "fig6_rope_deviation": (
         "Sway of the load",
@@ -206,14 +208,31 @@ def figure_order(names: list[str]) -> list[str]:
     return sorted(names, key=rank)
 
 
-def captions(names: list[str]) -> list[tuple[str, str]]:
-    """``(file, "Figure k. Title: what to see")`` in report order."""
+def _calm_words(comp: Comparison) -> str:
+    """When each animated strategy's load is calm, from the table (not a fixed sentence)."""
+    calm = comp.table()["calm_time_s"]
+    parts = [
+        f"{LABELS[k]} {'never within the run' if calm[k] is None else f'from {calm[k]:.3g} s'}"
+        for k in MAIN
+        if k in calm
+    ]
+    return f" Calm (sway ≤ {CALM_SWAY * 1e3:g} mrad, speed steady): {'; '.join(parts)}."
+
+
+def captions(names: list[str], comp: Comparison | None = None) -> list[tuple[str, str]]:
+    """``(file, "Figure k. Title: what to see")`` in report order. A family's figure does
+    not plot direct-on-line, so its caption does not mention it; the animation's caption
+    says when each of its loads is calm (``comp``)."""
     out = []
     for k, name in enumerate(figure_order(names), start=1):
         stem = name.rsplit(".", 1)[0]
         prefix = next((p for p in _GROUP_WORDS if stem.startswith(p)), "")
         title, what = CAPTIONS.get(stem[len(prefix) :], (stem.replace("_", " "), ""))
+        if stem == "load_motion" and comp is not None:
+            what += _calm_words(comp)
         if prefix:
+            what = ". ".join(s for s in what.split(". ") if "irect-on-line" not in s)
+            what = what if what.endswith(".") else what + "."
             title = f"{title}, {_GROUP_WORDS[prefix]}"
         elif stem[len(prefix) :] in CAPTIONS and stem != "load_motion":
             title = f"{title} ({', '.join(LABELS[k] for k in MAIN)})"

@@ -14,6 +14,7 @@ from datetime import date
 
 from ..analysis.metrics import DEFINITIONS
 from ..problem import Problem
+from ..simulation import strategies as registry
 from . import report_content as rc
 from . import verdict as vd
 from .compare import LABELS, Comparison
@@ -41,8 +42,7 @@ th,td{padding:.35rem .6rem;border-bottom:1px solid #e3e6ea;white-space:nowrap}
 th{background:#eef1f5;text-align:right;white-space:normal;min-width:4.5rem;vertical-align:bottom}
 .results td:first-child,.results th:first-child{position:sticky;left:0;background:#fff;z-index:1}
 .results th:first-child{background:#eef1f5}
-.results td:last-child,.results th:last-child{position:sticky;right:0;background:#f3faf5;
- box-shadow:-2px 0 4px rgba(0,0,0,.07)} .results td.best:last-child{background:#e2f3e8}
+.results td.opt,.results th.opt{background:#f3faf5} .results td.best.opt{background:#e2f3e8}
 th:first-child,td:first-child{text-align:left;white-space:normal;min-width:14rem}
 td{text-align:right;font-variant-numeric:tabular-nums} td.unit{text-align:left;color:#5b6573}
 td.best{font-weight:700;background:#e2f3e8;color:#14532d}
@@ -53,13 +53,19 @@ figure img{width:100%;height:auto;display:block;border-radius:4px}
 figcaption{font-size:.88rem;color:#3b4350;margin-top:.4rem}
 .params{display:grid;grid-template-columns:repeat(auto-fit,minmax(26rem,1fr));gap:1rem}
 .params table{width:100%;table-layout:fixed}
-.params td{white-space:normal;overflow-wrap:anywhere} .params td:first-child{min-width:0;width:38%}
+.params td{white-space:normal;overflow-wrap:break-word;word-break:normal;hyphens:manual}
+.params td:first-child{min-width:0;width:38%}
 .params td:nth-child(2){text-align:right;width:16%} .params td:nth-child(3){width:14%}
 .muted{color:#5b6573;font-size:.85rem}
 @media (max-width:900px){.layout{grid-template-columns:minmax(0,1fr)}
  nav{position:static;height:auto} nav a{display:inline-block} nav .sub{display:none}
  main{padding:1rem} .figs,.params{grid-template-columns:minmax(0,1fr)}}
 """
+
+
+def _breakable(key: str) -> str:
+    """A dotted key that may break only after its dots and underscores, never mid-word."""
+    return html.escape(key).replace(".", ".<wbr>").replace("_", "_<wbr>")
 
 
 def _inline(text: str) -> str:
@@ -80,12 +86,21 @@ def _figure(k: int, name: str, caption: str, data: bytes) -> str:
 
 
 def _results(comp: Comparison) -> str:
-    head = "".join(f"<th>{html.escape(LABELS[s])}</th>" for s in comp.strategies)
+    """The results table; the optimal solutions' columns tinted, none sticky on the right
+    (a sticky last column hid the columns scrolled under it, the best baseline's at 1400 px)."""
+    opt = [registry.spec(k).family == "optimal" for k in comp.strategies]
+
+    def cls(best: bool, is_opt: bool) -> str:
+        names = " ".join(n for n, on in (("best", best), ("opt", is_opt)) if on)
+        return f" class='{names}'" if names else ""
+
+    head = "".join(
+        f"<th{cls(False, o)}>{html.escape(LABELS[s])}</th>"
+        for s, o in zip(comp.strategies, opt, strict=True)
+    )
     rows = []
     for row, cells in rc.table(comp):
-        tds = "".join(
-            f"<td class='best'>{c.text}</td>" if c.best else f"<td>{c.text}</td>" for c in cells
-        )
+        tds = "".join(f"<td{cls(c.best, o)}>{c.text}</td>" for c, o in zip(cells, opt, strict=True))
         rows.append(
             f"<tr><td>{html.escape(row.label)}</td><td class='unit'>{row.unit}</td>{tds}</tr>"
         )
@@ -98,7 +113,7 @@ def _results(comp: Comparison) -> str:
 def report_html(problem: Problem, comp: Comparison, figures: dict[str, bytes]) -> str:
     """The HTML report; ``figures`` maps file names (PNG, GIF) to their bytes."""
     esc = html.escape
-    caps = rc.captions(list(figures))
+    caps = rc.captions(list(figures), comp)
     nav_figs = "".join(
         f"<a class='sub' href='#figure-{k}'>{esc(re.split(r' [(,]|:', c)[0])}</a>"
         for k, (_, c) in enumerate(caps, start=1)
@@ -111,7 +126,8 @@ def report_html(problem: Problem, comp: Comparison, figures: dict[str, bytes]) -
     params = "".join(
         f"<div class='card'><h3>{esc(title)}</h3><table>"
         + "".join(
-            f"<tr><td><code>{esc(k)}</code></td><td>{esc(v)}</td><td class='unit'>{esc(u)}</td>"
+            f"<tr><td><code>{_breakable(k)}</code></td><td>{esc(v)}</td>"
+            f"<td class='unit'>{esc(u)}</td>"
             f"<td class='muted'>{esc(d)}</td></tr>"
             for k, v, u, d in rows
         )

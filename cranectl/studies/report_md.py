@@ -40,7 +40,7 @@ def report_markdown(problem: Problem, comp: Comparison, figures: list[str]) -> s
         "## Figures",
         "",
     ]
-    for name, caption in rc.captions(figures):
+    for name, caption in rc.captions(figures, comp):
         lines += [f"![{caption.split(':')[0]}]({name})", "", f"*{caption}*", ""]
     lines += ["## Parameters", ""]
     for title, rows in rc.parameter_tables(problem):

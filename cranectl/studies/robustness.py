@@ -121,18 +121,21 @@ def run_robustness(
     return out
 
 
-def robustness_markdown(data: dict, window: float = 0.2, calm: float = 1e-3) -> str:
-    """Per strategy and perturbation: worst residual sway over ±window and the error band
-    over which the residual sway stays <= ``calm``."""
+def robustness_markdown(data: dict, calm: float = 1e-3) -> str:
+    """Per strategy and perturbation: worst residual sway over the errors that were run (the
+    requested range, not a fixed one) and the error band over which the residual sway
+    stays <= ``calm``."""
     lines = [
-        f"| strategy | perturbation | worst residual sway over ±{window:.0%} [mrad] "
+        "| strategy | perturbation | errors run | worst residual sway there [mrad] "
         f"| residual sway <= {calm * 1e3:g} mrad for errors in |",
-        "|---|---|---:|---|",
+        "|---|---|---|---:|---|",
     ]
     for name in PERTURBATIONS:
         for key, curve in data.get(name, {}).items():
-            worst = fronts.worst_over(curve, "residual_sway_rad", -window, window)
+            lo, hi = min(curve["error"]), max(curve["error"])
+            worst = fronts.worst_over(curve, "residual_sway_rad", lo, hi)
             band = fronts.insensitivity_band(curve, "residual_sway_rad", calm)
             text = "none" if band is None else f"{band[0]:+.1%} … {band[1]:+.1%}"
-            lines.append(f"| {LABELS[key]} | {name} | {worst * 1e3:.3g} | {text} |")
+            span = f"{lo:+.0%} … {hi:+.0%} ({len(curve['error'])})"
+            lines.append(f"| {LABELS[key]} | {name} | {span} | {worst * 1e3:.3g} | {text} |")
     return "\n".join(lines) + "\n"

@@ -206,6 +206,29 @@ def pareto_fronts(points: list[dict]) -> dict[str, list[dict]]:
     return out
 
 
+def dominance_words(check: dict) -> str:
+    """``holds``, or why not: the baseline point the optimal front misses and by how much."""
+    if check.get("holds"):
+        return f"holds ({check.get('checked', 0)} baseline points checked)"
+    if "reason" in check:
+        return f"does not hold: {check['reason']}"
+    misses = check.get("uncovered") or []
+    if not misses:
+        return "does not hold"
+    first = misses[0]
+    margin = {k: v for k, v in first["best_margin"].items() if v is None or v > 0}
+    worse = ", ".join(
+        f"{k} {'(never reached)' if v is None else f'+{100 * v:.1f} %'}" for k, v in margin.items()
+    )
+    T = first["point"].get("final_time_s")
+    at = f" at T = {T:.3g} s" if T is not None else ""
+    return (
+        f"does not hold: {len(misses)} of {check.get('checked', len(misses))} baseline points "
+        f"are not dominated; e.g. {LABELS[first['strategy']]}{at}, where the closest optimal "
+        f"point is worse in {worse}"
+    )
+
+
 def dominance(front: dict[str, list[dict]], window=(15.0, 40.0)) -> dict:
     """Whether the optimal front dominates every baseline point with a calm time in
     ``window`` (:func:`cranectl.analysis.fronts.check_dominance`), JSON-ready."""
