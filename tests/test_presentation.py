@@ -67,3 +67,25 @@ def test_the_fronts_legend_sits_beside_the_points_not_over_them():
     ax = fig.axes[0]
     legend = ax.get_legend().get_window_extent()
     assert legend.x0 >= ax.get_window_extent().x1
+
+
+def test_the_binding_limits_are_named_in_engineering_words_with_their_share():
+    from types import SimpleNamespace
+
+    import numpy as np
+    from conftest import paper_problem
+
+    from cranectl.optimal.feasibility import binding_limits
+    from cranectl.simulation import Trajectory
+
+    problem = paper_problem()
+    t = np.linspace(0.0, 10.0, 1001)
+    f1 = np.minimum(20.0 * t, 50.0)  # at the 20 Hz/s limit until 2.5 s: a quarter of [0, T]
+    zero = np.zeros_like(t)
+    signals = {name: zero for name in ("f2", "M1", "M2", "beta_dot", "nu", "phi_dot", "M_el1")}
+    signals["alpha_dot"] = f1 / 50.0 * 104.67 / 1355.2  # synchronous speed: no slip
+    tr = Trajectory(t, {**signals, "f1": f1})
+    words = binding_limits(SimpleNamespace(trajectory=tr, final_time=10.0), problem)
+    assert words[0].startswith("the converters' frequency rate (20 Hz/s")
+    assert "for 25% of it" in words[0] or "for 24% of it" in words[0]
+    assert not [w for w in words if "torque rate" in w]

@@ -94,8 +94,13 @@ def test_optimize_hides_ipopt_unless_asked(tmp_path):
 
 
 def test_an_infeasible_manoeuvre_names_the_shortest_feasible_time(monkeypatch):
+    from types import SimpleNamespace
+
     problem = paper_problem("optimal.final_time=10")
-    monkeypatch.setattr(feasibility, "shortest_feasible_time", lambda p: 15.04)
+    shortest = SimpleNamespace(final_time=15.04)
+    monkeypatch.setattr(feasibility, "shortest_feasible", lambda p: shortest)
+    binds = ["the converters' frequency rate (20 Hz/s) for 40% of it"]
+    monkeypatch.setattr(feasibility, "binding_limits", lambda r, p: binds)
     said = []
 
     def infeasible():
@@ -104,7 +109,8 @@ def test_an_infeasible_manoeuvre_names_the_shortest_feasible_time(monkeypatch):
     with pytest.raises(feasibility.OCPError) as caught:
         feasibility.with_hint(problem, infeasible, said.append)
     text = str(caught.value)
-    assert "shortest start-up under these limits takes 15.0 s" in text
+    assert "shortest start-up under these limits takes 15.04 s" in text
+    assert f"what binds there: {binds[0]}" in text
     assert "--set optimal.final_time=15.1" in text and said
 
 

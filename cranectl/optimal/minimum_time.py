@@ -26,10 +26,30 @@ from .optimizer import OptimalResult, Optimizer
 
 #: Phase 1's smoothness weight: a regulariser, not a trade-off.
 _REGULARISER = 1e-6
+#: Phase 1's IPOPT options under the file's: no stop at an "acceptable" point (on the
+#: paper's crane the plain free-final-time solve stopped there at 14.73 s, 81 iterations,
+#: above the minimum).
+PHASE_1_IPOPT = {"acceptable_iter": 0, "max_iter": 3000}
 
 
 def _with(problem: Problem, **changes) -> Problem:
     return problem.replace(optimal=dataclasses.replace(problem.optimal, **changes))
+
+
+def shortest_time(
+    problem: Problem, bound: float, verbose: bool = False, compile: bool = False
+) -> OptimalResult:
+    """Phase 1: the free-final-time OCP with the cost ``T`` alone (and a ``1e-6``
+    smoothness regulariser) and the residual-sway bound ``bound``; its ``final_time`` is
+    the shortest manoeuvre ``T*`` under every constraint. Raises :class:`OCPError`."""
+    opt = problem.optimal
+    time_only = dataclasses.replace(
+        opt.weights, sway_rate=0.0, elastic=0.0, torque=0.0, peak_torque=0.0,
+        smoothness=_REGULARISER, time=1.0,
+    )  # fmt: skip
+    ipopt = {**PHASE_1_IPOPT, **opt.ipopt}
+    phase_1 = _with(problem, weights=time_only, residual_sway=bound, ipopt=ipopt)
+    return Optimizer(phase_1, verbose=verbose, compile=compile).solve()
 
 
 def minimum_time(
@@ -57,13 +77,7 @@ def minimum_time(
     target, bound = opt.residual_sway, opt.residual_sway
     rounds = []
     for _ in range(max_rounds):
-        time_only = dataclasses.replace(
-            opt.weights, sway_rate=0.0, elastic=0.0, torque=0.0, peak_torque=0.0,
-            smoothness=_REGULARISER, time=1.0,
-        )  # fmt: skip
-        first = Optimizer(_with(problem, weights=time_only, residual_sway=bound), verbose=verbose,
-                          compile=compile).solve()  # fmt: skip
-        T_star = first.final_time
+        T_star = shortest_time(problem, bound, verbose, compile).final_time
         second_problem = _with(
             problem,
             residual_sway=bound,

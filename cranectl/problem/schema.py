@@ -279,7 +279,10 @@ class Optimal:
     )
     min_final_time: float = _pos("s", "lower bound of a free final time", default=1.0)
     residual_sway: float = _pos(
-        "rad", "bound on the terminal sway deviation (free final time)", default=1e-4
+        "rad",
+        "bound on the terminal sway deviation (free final time); default 1 mrad, the "
+        "reports' calm criterion",
+        default=1e-3,
     )
     hold: float | None = _pos(
         "s",

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..analysis.commandability import commandability
+from ..analysis.metrics import DEFINITIONS as METRIC_DEFINITIONS
 from ..analysis.metrics import compute_metrics
 from ..errors import ProblemError
 from ..model.modes import SwayMode
@@ -46,7 +47,19 @@ TABLE_METRICS = (
     "energy_hoist_J",
     "final_time_s",
     "final_speed_slew_rad_s",
+    "max_slip_ratio_slew",  # from the commandability check, last
 )
+
+
+#: Definitions of the table's rows: the metrics' and the commandability check's.
+DEFINITIONS = {
+    **METRIC_DEFINITIONS,
+    "max_slip_ratio_slew": (
+        "max |Δω/Δω_cr| of the slewing motor, Δω = ω₀ f/f_n − i α̇ [-]: at ≥ 1 the motor runs on "
+        "the unstable side of its Kloss curve, a command no converter gives "
+        "(cranectl.analysis.commandability)"
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -108,8 +121,12 @@ class Comparison:
         return min(ok, key=sway.__getitem__) if ok else None
 
     def table(self) -> dict[str, dict[str, float | None]]:
-        """Metric -> strategy -> value (what ``comparison.json`` holds)."""
-        return {m: {s: self.metrics[s][m] for s in self.strategies} for m in TABLE_METRICS}
+        """Metric -> strategy -> value (what ``comparison.json`` holds); the peak slip comes
+        from :attr:`commandability`."""
+        rows = {m: {s: self.metrics[s][m] for s in self.strategies} for m in TABLE_METRICS[:-1]}
+        slip = TABLE_METRICS[-1]
+        rows[slip] = {s: self.commandability[s][slip] for s in self.strategies}
+        return rows
 
 
 def run_baselines(

@@ -9,7 +9,6 @@ from :data:`cranectl.analysis.metrics.DEFINITIONS`. The words and units are
 from __future__ import annotations
 
 from ..analysis.animation import build_animation
-from ..analysis.metrics import DEFINITIONS
 from ..analysis.plots import build_figures, render_png
 from ..io import json_text
 from ..optimal import commands_csv
@@ -17,7 +16,7 @@ from ..problem import Problem
 from ..simulation import strategies as registry
 from . import report_content as rc
 from . import verdict as vd
-from .compare import LABELS, MAIN, TABLE_METRICS, Comparison
+from .compare import DEFINITIONS, LABELS, MAIN, TABLE_METRICS, Comparison
 from .report_content import format_value
 from .report_html import report_html
 from .report_md import report_markdown

@@ -44,7 +44,9 @@ ROWS: tuple[Row, ...] = (
     Row("energy_hoist_J", "hoist energy, whole run (negative: regenerated)", "kJ", 1e-3, None),
     Row("final_time_s", "end of the manoeuvre", "s", 1, None),
     Row("final_speed_slew_rad_s", "final column speed (the same manoeuvre)", "rad/s", 1, None),
-)
+    Row("max_slip_ratio_slew", "peak slewing slip / critical slip (≥ 1: not commandable)", "–", 1,
+        None),
+)  # fmt: skip
 
 
 def format_value(value: float | None) -> str:

@@ -12,12 +12,11 @@ import html
 import re
 from datetime import date
 
-from ..analysis.metrics import DEFINITIONS
 from ..problem import Problem
 from ..simulation import strategies as registry
 from . import report_content as rc
 from . import verdict as vd
-from .compare import LABELS, Comparison
+from .compare import DEFINITIONS, LABELS, Comparison
 
 _MIME = {"png": "image/png", "gif": "image/gif", "svg": "image/svg+xml"}
 

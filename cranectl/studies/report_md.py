@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from datetime import date
 
-from ..analysis.metrics import DEFINITIONS
 from ..problem import Problem
 from . import report_content as rc
 from . import verdict as vd
-from .compare import LABELS, Comparison
+from .compare import DEFINITIONS, LABELS, Comparison
 
 
 def report_markdown(problem: Problem, comp: Comparison, figures: list[str]) -> str:
