@@ -110,7 +110,8 @@ def test_interrupted_run_writes_nothing(results):
     out, before = results
     proc = subprocess.Popen(
         [*CLI, "simulate", PAPER, "--out", out]
-        + ["--set", "simulation.t_end=3000", "--set", "simulation.dt=0.01"],
+        + ["--set", "simulation.t_end=3000", "--set", "simulation.dt=0.01"]
+        + ["--set", "motors.hoist.overload=3"],  # an ignored overload: warned when loaded
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -120,7 +121,7 @@ def test_interrupted_run_writes_nothing(results):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        # The λ-mismatch warning is printed once the problem is loaded (all imports done):
+        # The ignored-overload warning is printed once the problem is loaded (imports done):
         # from then on the run is in main()'s hands, simulating ~60 000 samples and plotting.
         first = proc.stderr.readline()
         assert first.startswith("warning: "), first
