@@ -14,10 +14,11 @@ import pytest
 
 from cranectl.model import drives, equilibrium
 from cranectl.model.control import build_control_model, steady_motion
+from cranectl.model.modes import SwayMode
 from cranectl.model.quasistatic import slewing_slip
 from cranectl.problem import bind, load_problem
 from cranectl.simulation import SupplyProgram
-from cranectl.simulation.strategies import baseline_strategies
+from cranectl.simulation.baselines import baseline_strategies
 from cranectl.studies.control_check import compare_models, ramp_agreement
 from cranectl.transcription.shooting import RK4_REAL_LIMIT
 
@@ -103,7 +104,9 @@ def test_agrees_with_the_full_model(path, key, tol_nu_r, tol_nu_t, tol_M):
     setup = bind(load_problem(path))
     T = setup.problem.optimal.final_time
     grid = np.linspace(0.0, T + 10.0, int(round((T + 10.0) / 0.02)) + 1)
-    program = baseline_strategies(setup, grid, T, rope_length=20.5)[key].program
+    w = float(np.sqrt(setup.problem.crane.g / 20.5))  # the pendulum at 20.5 m, undamped
+    mode = SwayMode(20.5, float("nan"), w, 0.0, 1.0, w)
+    program = baseline_strategies(setup, grid, T, mode)[key].program
     agreement = compare_models(setup, program, grid, key)
     assert agreement.deviation["nu_r"] < tol_nu_r
     assert agreement.deviation["nu_t"] < tol_nu_t
