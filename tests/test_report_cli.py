@@ -112,6 +112,7 @@ def test_an_infeasible_manoeuvre_names_the_shortest_feasible_time(monkeypatch):
     assert "shortest start-up under these limits takes 15.04 s" in text
     assert f"what binds there: {binds[0]}" in text
     assert "--set optimal.final_time=15.1" in text and said
+    assert "--set optimal.free_final_time=true" in text
 
 
 @pytest.mark.slow

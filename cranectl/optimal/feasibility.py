@@ -145,8 +145,10 @@ def infeasible_hint(problem: Problem) -> str:
     what = f"; what binds there: {'; '.join(binding[:3])}" if binding else ""
     return (
         f" The shortest {word} under these limits takes {T:.2f} s (minimum-time solve, end "
-        f"sway ≤ {opt.residual_sway:g} rad){what}. Try --set "
-        f"optimal.final_time={_ceil(T)} or longer, or relax what binds."
+        f"sway ≤ {opt.residual_sway:g} rad){what}. Try --set optimal.free_final_time=true "
+        f"(that minimum), or a fixed --set optimal.final_time={_ceil(T)} or longer (a fixed "
+        "time ends with the load exactly at rest, which takes a little longer), or relax "
+        "what binds."
     )
 
 
