@@ -120,7 +120,8 @@ def test_interrupted_solve_exits_130_at_once(tmp_path, verb, marker, delay):
 def test_interrupted_integration_exits_130_at_once(tmp_path, delay):
     """IDAS on a long run: the interrupt lands inside the integrator (IDA_RES_FAIL)."""
     out = tmp_path / "out"
-    run = Run(["simulate", PAPER, "--out", out, "--set", "simulation.t_end=600"])
+    odd = ["--set", "motors.hoist.overload=3"]  # an ignored overload: warned when loaded
+    run = Run(["simulate", PAPER, "--out", out, "--set", "simulation.t_end=600", *odd])
     run.wait_for("stderr", "warning: ")  # the problem is loaded: simulating from here on
     assert_clean_interrupt(*run.interrupt(after=delay), out, "nothing was written")
 
