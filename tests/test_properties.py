@@ -74,6 +74,8 @@ def cranes(draw, sway_damping=None, resistance=None, m0_zero=False, span=1.0):
     # Physically valid means the rope is longer than its static stretch.
     assume(values["m"] * 9.81 / (values["n"] * values["C2"]) < 0.5 * values["n"] * u0)
     overrides = [f"crane.{k}={v!r}" for k, v in values.items()] + [f"initial.u0={u0!r}"]
+    # The dynamics hold for any rope under any boom: a boom tip high enough for this rope.
+    overrides.append(f"crane.tip_height={2 * u0!r}")
     overrides.append(
         f"model.sway_damping={sway_damping or draw(st.sampled_from(['smooth', 'paper']))}"
     )
