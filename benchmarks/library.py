@@ -19,7 +19,8 @@ import warnings
 from pathlib import Path
 
 from cranectl.studies.engine import EngineOptions
-from cranectl.studies.library.build import parse_grid, run_library, summary
+from cranectl.studies.library.build import parse_grid, run_library
+from cranectl.studies.library.store import summary
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_GRID = ["crane.m=500:4000:6", "initial.u0=8:40:6"]

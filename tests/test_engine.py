@@ -52,6 +52,18 @@ def test_task_that_kills_its_worker_twice_is_failed_and_the_others_finish():
     assert "crashed its worker 2 times" in failed.reason
 
 
+def test_results_may_submit_further_tasks_that_start_from_them():
+    """A chain 1 -> 1 + 1 -> ...: each task's argument is its predecessor's result."""
+    outcomes = {}
+
+    def chained(key, value):
+        outcomes[key] = value
+        return {key + 1: (value + 1,)} if key < 3 else None
+
+    run_tasks(square_or_die, {0: (1,)}, chained, EngineOptions(jobs=1))
+    assert outcomes == {0: 1, 1: 4, 2: 25, 3: 676}
+
+
 def test_unreachable_scheduler_is_bad_input_naming_the_option():
     with pytest.raises(ProblemError, match="--scheduler"):
         options = EngineOptions(scheduler="tcp://127.0.0.1:9", timeout=2)

@@ -24,8 +24,9 @@ from cranectl.analysis.metrics import compute_metrics
 from cranectl.errors import OCPError, ProblemError
 from cranectl.optimal import Optimizer
 from cranectl.studies.engine import EngineOptions
-from cranectl.studies.library.build import load, parse_grid, run_library
+from cranectl.studies.library.build import parse_grid, run_library
 from cranectl.studies.library.read import Library, read_breakpoint_table, simulate_commands
+from cranectl.studies.library.store import load
 
 COARSE = ["optimal.collocation.intervals=20"]
 GRID = ["crane.m=2000,2500"]
@@ -166,6 +167,28 @@ def test_library_stores_every_point_solved_with_its_knots(reference):
     assert ds["f1"].attrs["units"] == "Hz" and ds["m"].attrs["key"] == "crane.m"
 
 
+def test_each_point_records_its_path_and_its_screened_shortest_time(reference):
+    ds = load(reference)
+    paths = sorted(ds["path"].values.ravel())
+    assert paths[0] == "collocation, cold" and paths[1].startswith("collocation, warm from m = ")
+    shortest = ds["shortest_time_s"].values
+    assert np.all((shortest > 5.0) & (shortest < 20.0))  # feasible at T = 20 s, not trivially
+    assert np.all(ds["iterations"].values > 0)
+
+
+def test_a_point_too_short_for_its_crane_is_screened_infeasible_without_a_long_solve(tmp_path):
+    """T = 10 s is below the start-up's shortest time (~14 s, README "Minimum time"): the
+    free-time screen says so; no long solve runs (no IPOPT iterations recorded)."""
+    grid = parse_grid(["crane.m=2000"])
+    short = [*COARSE, "optimal.final_time=10"]
+    ds = run_library(PAPER, short, grid, tmp_path, "none", EngineOptions(jobs=1))
+    point = ds.isel(m=0, manoeuvre=0)
+    assert str(point["status"].values) == "infeasible" and str(point["path"].values) == "screen"
+    assert int(point["iterations"]) == -1
+    assert 10.5 < float(point["shortest_time_s"]) < 30.0
+    assert "shortest feasible time" in str(point["reason"].values)
+
+
 def test_breakpoint_export_round_trips_through_the_simulator(reference, tmp_path):
     done = cli("library-export", reference, "--at", "m=2500", "--out", tmp_path, "--quiet")
     assert done.returncode == 0, done.stderr
@@ -186,6 +209,21 @@ def test_breakpoint_export_round_trips_through_the_simulator(reference, tmp_path
         assert np.isclose(metrics[name], float(stored[name]), rtol=1e-4), name
 
 
+def test_export_takes_the_grid_key_as_well_as_the_axis_name(reference, tmp_path):
+    by_name = Library.open(reference).commands("startup", m=2300)
+    by_key = Library.open(reference).commands("startup", **{"crane.m": 2300})
+    assert np.array_equal(by_name.f, by_key.f) and not by_key.on_grid
+    done = cli("library-export", reference, "--at", "crane.m=2300", "--out", tmp_path, "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert (
+        read_breakpoint_table((tmp_path / "breakpoints_startup.csv").read_text())[1].shape[0] == 2
+    )
+    both = ("--at", "crane.m=2300", "--at", "m=2300")
+    for at, needle in ((both, "given twice"), (("--at", "crane.z=40"), "not an axis")):
+        done = cli("library-export", reference, *at, "--out", tmp_path / "x", "--quiet")
+        assert done.returncode == 2 and needle in done.stderr.strip().splitlines()[-1]
+
+
 def test_resume_after_interrupt_gives_the_store_of_an_undisturbed_run(reference, tmp_path):
     seen = []
 
@@ -200,7 +238,13 @@ def test_resume_after_interrupt_gives_the_store_of_an_undisturbed_run(reference,
     resumed = []
     build(tmp_path, progress=resumed.append)
     assert sorted(bool(e.get("reused")) for e in resumed) == [False, True]
-    xr.testing.assert_identical(load(tmp_path), load(reference))
+    # The undisturbed run warm-started its second point from the first; the resumed one
+    # had no optimum in memory and started it cold: the same optimum, another path.
+    done, undisturbed = load(tmp_path), load(reference)
+    assert sorted(done["path"].values.ravel()) == ["collocation, cold"] * 2
+    run_facts = ("path", "iterations", "solve_time_s")
+    xr.testing.assert_allclose(done.drop_vars(run_facts), undisturbed.drop_vars(run_facts),
+                               rtol=1e-5)  # fmt: skip
 
 
 def test_cli_library_check_reports_off_grid_samples(reference, tmp_path):

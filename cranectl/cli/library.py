@@ -13,9 +13,10 @@ from pathlib import Path
 from ..errors import EXIT_OCP_FAILED, EXIT_OK, ProblemError
 from ..io import INTERRUPTS
 from ..studies.engine import EngineOptions
-from ..studies.library.build import SOLVED, STORE, parse_grid, run_library, summary
+from ..studies.library.build import parse_grid, run_library
 from ..studies.library.check import check_library, check_markdown
 from ..studies.library.read import Library
+from ..studies.library.store import SOLVED, STORE, summary
 from .console import bar_callback, say
 from .outputs import Outputs
 
@@ -52,6 +53,7 @@ def library_command(args: argparse.Namespace) -> int:
     ds = run_library(
         args.problem, args.set, axes, args.out, braking=args.braking, options=engine_options(args),
         progress=_bar(args), announce=None if args.quiet else lambda text: say(args, text),
+        warm=not args.cold,
     )  # fmt: skip
     info = summary(ds)
     out.json("library.json", info)
@@ -83,7 +85,7 @@ def check_command(args: argparse.Namespace) -> int:
 
 
 def parse_at(items: list[str]) -> dict[str, float]:
-    """``NAME=VALUE`` strings (``--at m=2000``) -> a point."""
+    """``KEY=VALUE`` strings (``--at crane.m=2000`` or ``--at m=2000``) -> a point."""
     point = {}
     for item in items:
         name, sep, value = (s.strip() for s in item.partition("="))
@@ -92,7 +94,7 @@ def parse_at(items: list[str]) -> dict[str, float]:
         except ValueError:
             point[name] = math.nan
         if not sep or not name or not math.isfinite(point[name]):
-            raise ProblemError("--at", f"{item!r}: expected NAME=VALUE, e.g. m=2000")
+            raise ProblemError("--at", f"{item!r}: expected KEY=VALUE, e.g. crane.m=2000")
     return point
 
 

@@ -141,6 +141,10 @@ def _add_study_verbs(sub) -> None:
         "--braking", metavar="FILE", help="braking problem (default: the sibling *braking*.yaml"
         " of PROBLEM's *startup* name; 'none': start-up only)",
     )  # fmt: skip
+    lib.add_argument(
+        "--cold", action="store_true",
+        help="start every point from the file's guess (default: from a solved neighbour)",
+    )  # fmt: skip
     lib.add_argument("--out", required=True, type=Path, help="output folder (resumable)")
     _engine_arguments(lib)
     lib.add_argument("--quiet", action="store_true", help="no progress")
@@ -157,7 +161,10 @@ def _add_study_verbs(sub) -> None:
 
     lex = sub.add_parser("library-export", help="a crane's commands as drive breakpoint tables")
     lex.add_argument("library", type=Path, help="folder of a library")
-    lex.add_argument("--at", action="append", default=[], metavar="NAME=VALUE", help="m=2000")
+    lex.add_argument(
+        "--at", action="append", default=[], metavar="KEY=VALUE",
+        help="a grid axis by its --grid key or name: crane.m=2000 or m=2000 (repeatable)",
+    )  # fmt: skip
     lex.add_argument("--manoeuvre", help="startup or braking (default: every manoeuvre)")
     lex.add_argument("--out", required=True, type=Path, help="output folder")
     lex.add_argument("--quiet", action="store_true", help="print nothing on success")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import itertools
 import json
 import logging
 import os
@@ -228,7 +229,7 @@ def connect(options: EngineOptions, n_tasks: int) -> Iterator[Any]:
 def run_tasks(
     function: Callable[..., Any],
     tasks: Mapping[Hashable, tuple],
-    on_result: Callable[[Hashable, Any], None],
+    on_result: Callable[[Hashable, Any], Mapping[Hashable, tuple] | None],
     options: EngineOptions = EngineOptions(),
     announce: Callable[[str], None] | None = None,
 ) -> None:
@@ -236,8 +237,10 @@ def run_tasks(
     this process as each finishes (``outcome`` is the return value or a
     :class:`TaskFailure`), in completion order.
 
-    On any exception here (Ctrl-C included) the outstanding tasks are cancelled and the
-    local cluster is shut down before it propagates.
+    ``on_result`` may return more tasks (key -> arguments), submitted at once: a study
+    whose tasks start from their neighbours' results (the library's warm starts) grows its
+    task set as results arrive. On any exception here (Ctrl-C included) the outstanding
+    tasks are cancelled and the local cluster is shut down before it propagates.
     """
     from distributed import as_completed
 
@@ -247,13 +250,23 @@ def run_tasks(
         if announce:
             announce(_describe(client, local=not options.scheduler))
         run = uuid.uuid4().hex[:8]  # keys unique on a shared scheduler
-        futures = {
-            client.submit(function, *args, key=f"{function.__name__}-{run}-{k}", pure=False): key
-            for k, (key, args) in enumerate(tasks.items())
-        }
+        count = itertools.count()
+        futures: dict = {}
+
+        def submit(key: Hashable, args: tuple):
+            name = f"{function.__name__}-{run}-{next(count)}"
+            future = client.submit(function, *args, key=name, pure=False)
+            futures[future] = key
+            return future
+
+        for key, args in tasks.items():
+            submit(key, args)
+        completed = as_completed(list(futures))
         try:
-            for future in as_completed(futures):
-                on_result(futures[future], _outcome(future))
+            for future in completed:
+                more = on_result(futures[future], _outcome(future))
+                for key, args in (more or {}).items():
+                    completed.add(submit(key, args))
         except BaseException:
             client.cancel(list(futures), force=True)
             raise

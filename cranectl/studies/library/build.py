@@ -24,22 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import CraneError, OCPError, ProblemError
-from ..engine import EngineOptions, ProblemSource, TaskFailure, run_tasks, worker_cached
+from ...errors import ProblemError
+from ..engine import EngineOptions, ProblemSource, TaskFailure, run_tasks
 from .grid import GridAxis, parse_grid, point_overrides
-from .store import (
-    FAILED,
-    INFEASIBLE,
-    PENDING,
-    SOLVED,
-    STORE,
-    load,
-    open_or_create,
-    summary,
-    write_point,
-)
+from .point import solve_point
+from .store import FAILED, PENDING, STORE, load, open_or_create, summary, write_point
 
-__all__ = ["load", "manoeuvre_sources", "parse_grid", "run_library", "solve_manoeuvre", "summary"]
+__all__ = ["load", "manoeuvre_sources", "parse_grid", "run_library", "summary"]
 
 
 def manoeuvre_sources(
@@ -71,35 +62,6 @@ def manoeuvre_sources(
     return out
 
 
-def solve_manoeuvre(source: ProblemSource, overrides: tuple[str, ...]) -> dict:
-    """One library task (runs on a worker): solve the OCP at one grid point, re-simulated.
-
-    The :class:`~cranectl.optimal.Optimizer` is built once per worker and problem (the grid
-    values are NLP parameters, no rebuild) and solved cold, so a point's result does not
-    depend on which points the worker solved before it.
-    """
-    from ...optimal import Optimizer
-
-    optimizer = worker_cached(
-        "optimizer", source.key, lambda: Optimizer(source.load(), verbose=False, threads=1)
-    )
-    try:
-        result = optimizer.solve(source.load(overrides))
-    except OCPError as exc:
-        return {"status": INFEASIBLE, "reason": str(exc)}
-    except CraneError as exc:
-        return {"status": FAILED, "reason": f"{type(exc).__name__}: {exc}"}
-    sol = result.solution
-    return {
-        "status": SOLVED,
-        "reason": "",
-        "t": np.asarray(sol.t_grid, dtype=float),
-        "f": np.asarray(sol.x_grid[12:14], dtype=float),
-        "iterations": int(sol.iterations),
-        "metrics": dict(result.metrics),
-    }
-
-
 def run_library(
     problem_path: str | Path,
     overrides: Sequence[str],
@@ -109,11 +71,15 @@ def run_library(
     options: EngineOptions | None = None,
     progress: Callable[[dict], None] | None = None,
     announce: Callable[[str], None] | None = None,
+    warm: bool = True,
 ):
     """Compute every pending point of the library in ``out_dir``; returns the loaded dataset.
 
-    ``progress(entry)`` is called once per (grid point, manoeuvre), reused ones first
-    (``entry["reused"]``), then as each finishes.
+    With ``warm`` a point starts from a solved grid neighbour's optimum: the grid is solved
+    outward from one seed per manoeuvre (its centre), each finished point submitting its
+    pending neighbours (:class:`Frontier`); without, every point starts cold and all are
+    submitted at once. ``progress(entry)`` is called once per (grid point, manoeuvre),
+    reused ones first (``entry["reused"]``), then as each finishes.
     """
     sources = manoeuvre_sources(problem_path, overrides, braking)
     for values in product(*(sorted({a.values[0], a.values[-1]}) for a in axes)):
@@ -122,21 +88,83 @@ def run_library(
     ds = open_or_create(Path(out_dir), sources, axes)
     status = ds["status"].values
     names = list(sources)
-    tasks = {}
-    for index in np.ndindex(status.shape):
-        values = [a.values[i] for a, i in zip(axes, index[:-1], strict=True)]
-        if status[index] in (PENDING, FAILED):
-            tasks[index] = (sources[names[index[-1]]], point_overrides(axes, values))
-        elif progress:
-            progress({"status": status[index], "reused": True, "total": status.size})
+    todo = [index for index in np.ndindex(status.shape) if status[index] in (PENDING, FAILED)]
+    if progress:
+        for index in np.ndindex(status.shape):
+            if status[index] not in (PENDING, FAILED):
+                progress({"status": status[index], "reused": True, "total": status.size})
     store = Path(out_dir) / STORE
 
-    def finished(index, outcome) -> None:
+    def task(index: tuple[int, ...], start: tuple | None = None) -> tuple:
+        values = [a.values[i] for a, i in zip(axes, index[:-1], strict=True)]
+        hint = None
+        if start is not None:
+            hint = {"start": start[1], "from": describe(axes, start[0])}
+        return (sources[names[index[-1]]], point_overrides(axes, values), hint)
+
+    frontier = Frontier(status.shape, todo) if warm else None
+
+    def finished(index, outcome) -> dict:
         if isinstance(outcome, TaskFailure):
             outcome = {"status": FAILED, "reason": outcome.reason}
+        optimum = outcome.pop("warm_start", None)
         write_point(store, ds, index, outcome)
         if progress:
             progress({**outcome, "manoeuvre": names[index[-1]], "total": status.size})
+        if frontier is None:
+            return {}
+        start = (index, optimum) if optimum is not None else None
+        return {n: task(n, start) for n in frontier.after(index)}
 
-    run_tasks(solve_manoeuvre, tasks, finished, options or EngineOptions(), announce)
+    first = frontier.seeds() if frontier else todo
+    tasks = {index: task(index) for index in first}
+    run_tasks(solve_point, tasks, finished, options or EngineOptions(), announce)
     return load(store)
+
+
+def describe(axes: Sequence[GridAxis], index: tuple[int, ...]) -> str:
+    """``m = 2000, u0 = 20``: the grid point of ``index``."""
+    return ", ".join(f"{a.name} = {a.values[i]:g}" for a, i in zip(axes, index, strict=False))
+
+
+class Frontier:
+    """The order of a warm-started library: outward from seeds, neighbour by neighbour.
+
+    ``todo``: the (grid index..., manoeuvre) points to compute. :meth:`seeds` gives one
+    point per manoeuvre (the pending point nearest the grid's centre); :meth:`after` the
+    pending neighbours (one step along one axis, same manoeuvre) of a finished point, or,
+    when nothing is left running and no neighbour is pending, the next pending point of a
+    part of the grid the others do not reach (a resumed store).
+    """
+
+    def __init__(self, shape: tuple[int, ...], todo: Sequence[tuple[int, ...]]):
+        self.shape, self.waiting, self.running = shape, set(todo), 0
+
+    def _take(self, points) -> list[tuple[int, ...]]:
+        points = [p for p in dict.fromkeys(points) if p in self.waiting]
+        self.waiting.difference_update(points)
+        self.running += len(points)
+        return points
+
+    def seeds(self) -> list[tuple[int, ...]]:
+        centre = np.array([(n - 1) / 2 for n in self.shape[:-1]])
+        seeds = []
+        for k in range(self.shape[-1]):
+            mine = [p for p in self.waiting if p[-1] == k]
+            if mine:
+                seeds.append(min(mine, key=lambda p: (np.sum((np.array(p[:-1]) - centre) ** 2), p)))
+        return self._take(seeds)
+
+    def after(self, index: tuple[int, ...]) -> list[tuple[int, ...]]:
+        self.running -= 1
+        near = []
+        for axis in range(len(self.shape) - 1):
+            for step in (-1, 1):
+                n = list(index)
+                n[axis] += step
+                if 0 <= n[axis] < self.shape[axis]:
+                    near.append(tuple(n))
+        taken = self._take(near)
+        if not taken and not self.running and self.waiting:
+            taken = self._take([min(self.waiting)])
+        return taken

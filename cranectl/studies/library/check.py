@@ -18,8 +18,8 @@ import numpy as np
 from ...analysis.metrics import compute_metrics
 from ...errors import CraneError, OCPError
 from ..engine import EngineOptions, ProblemSource, TaskFailure, run_tasks
-from .build import SOLVED
 from .read import Library, simulate_commands
+from .store import SOLVED
 
 #: The metrics compared (issue target: residual sway <= 2e-3 rad off the grid).
 CHECK_METRICS = ("residual_sway_rad", "peak_elastic_torque_slew_Nm", "peak_drive_torque_slew_Nm")

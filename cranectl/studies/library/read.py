@@ -27,7 +27,7 @@ from ...optimal import hold_duration
 from ...problem import Problem, bind
 from ...simulation import SupplyProgram, Trajectory, run_program, simulator_for
 from ..engine import ProblemSource
-from .build import SOLVED, load
+from .store import SOLVED, load
 
 #: The breakpoint table's column header, with units.
 HEADER = "time [s],f1 [Hz],f2 [Hz]"
@@ -149,9 +149,19 @@ class Library:
         return manoeuvre
 
     def _point(self, point: dict[str, float]) -> dict[str, float]:
-        unknown = sorted(set(point) - set(self.keys))
-        if unknown:
-            raise ProblemError(unknown[0], f"is not an axis of the library ({list(self.keys)})")
+        """Axis name -> value; each axis may be named as in ``--grid`` (``crane.m``) or by
+        its dimension (``m``), not both."""
+        by_key = {key: name for name, key in self.keys.items()}
+        named: dict[str, float] = {}
+        for given, value in point.items():
+            name = by_key.get(given, given)
+            if name not in self.keys:
+                axes = ", ".join(f"{n} ({k})" for n, k in self.keys.items())
+                raise ProblemError(given, f"is not an axis of the library: {axes}")
+            if name in named:
+                raise ProblemError(given, f"is given twice (as {name} and {self.keys[name]})")
+            named[name] = value
+        point = named
         out = {}
         for name, values in self.axes.items():
             if name not in point and len(values) > 1:

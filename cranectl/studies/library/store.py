@@ -29,11 +29,25 @@ STORE = "library.zarr"
 #: Metric name suffix -> unit (the metrics' own naming rule).
 UNITS = {"_Nm": "N m", "_rad": "rad", "_s": "s", "_W": "W", "_J": "J"}
 STATUSES = PENDING, SOLVED, INFEASIBLE, FAILED = "pending", "solved", "infeasible", "failed"
+#: The store's layout version (part of the fingerprint: an older store is not reused).
+FORMAT = 2
+#: Per point, beside the metrics: name -> (dtype, fill, attributes).
+POINT_FIELDS = {
+    "iterations": (np.int32, -1, {"long_name": "IPOPT iterations of the long solve"}),
+    "reason": (object, "", {"long_name": "why not solved"}),
+    "shortest_time_s": (float, np.nan, {"units": "s", "long_name": "screened shortest time"}),
+    "path": (object, "", {"long_name": "screen only, or the long solve and its start"}),
+    "solve_time_s": (float, np.nan, {"units": "s", "long_name": "wall time on the worker"}),
+}
 
 
 def library_fingerprint(sources: dict[str, ProblemSource], axes: Sequence[GridAxis]) -> str:
     """What the store holds: the manoeuvres' problems and the grid."""
-    data = {"manoeuvres": {k: s.key for k, s in sources.items()}, "axes": axes_attrs(axes)}
+    data = {
+        "manoeuvres": {k: s.key for k, s in sources.items()},
+        "axes": axes_attrs(axes),
+        "format": FORMAT,
+    }
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -54,14 +68,14 @@ def template(sources: dict[str, ProblemSource], axes: Sequence[GridAxis]):
         "t": (knot_dims, knots.copy(), {"units": "s", "long_name": "knot time"}),
         "f1": (knot_dims, knots.copy(), {"units": "Hz", "long_name": "slewing reference"}),
         "f2": (knot_dims, knots.copy(), {"units": "Hz", "long_name": "hoisting reference"}),
-        "iterations": (dims, np.full(shape, -1, dtype=np.int32), {"long_name": "IPOPT iterations"}),
-        "reason": (dims, np.full(shape, "", dtype=object), {"long_name": "why not solved"}),
         "status": (
             dims,
             np.full(shape, PENDING, dtype=object),
             {"long_name": " | ".join(STATUSES)},
         ),
     }
+    for name, (dtype, fill, attrs) in POINT_FIELDS.items():
+        data[name] = (dims, np.full(shape, fill, dtype=dtype), attrs)
     for name, text in DEFINITIONS.items():
         unit = next((u for suffix, u in UNITS.items() if name.endswith(suffix)), "1")
         data[name] = (dims, np.full(shape, np.nan), {"units": unit, "long_name": text})
@@ -126,8 +140,8 @@ def write_point(store: Path, ds, index: tuple[int, ...], outcome: dict) -> None:
         )
         for name, row in zip(("t", "f1", "f2"), knots, strict=True)
     }
-    data["iterations"] = (dims, np.full(one, outcome.get("iterations", -1), dtype=np.int32))
-    data["reason"] = (dims, np.full(one, outcome.get("reason", ""), dtype=object))
+    for name, (dtype, fill, _) in POINT_FIELDS.items():
+        data[name] = (dims, np.full(one, outcome.get(name, fill), dtype=dtype))
     for name in DEFINITIONS:
         value = metrics.get(name)
         data[name] = (dims, np.full(one, np.nan if value is None else float(value)))
