@@ -25,6 +25,8 @@ from cranectl.errors import OCPError, ProblemError
 from cranectl.optimal import Optimizer
 from cranectl.studies.engine import EngineOptions
 from cranectl.studies.library.build import parse_grid, run_library
+from cranectl.studies.library.check import check_library
+from cranectl.studies.library.figures import envelope_figure
 from cranectl.studies.library.read import Library, read_breakpoint_table, simulate_commands
 from cranectl.studies.library.store import load
 
@@ -43,6 +45,11 @@ def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp("reference")
     build(out)
     return out
+
+
+def assert_same_library(a, b) -> None:
+    """Identical but for the workers' wall times."""
+    xr.testing.assert_identical(a.drop_vars("solve_time_s"), b.drop_vars("solve_time_s"))
 
 
 def cli(*args, timeout=300):
@@ -283,7 +290,7 @@ def test_killed_worker_loses_no_point(reference, tmp_path):
         build(tmp_path, EngineOptions(scheduler=cluster.scheduler_address))
         killer.join(timeout=5)
     assert killed
-    xr.testing.assert_identical(load(tmp_path), load(reference))
+    assert_same_library(load(tmp_path), load(reference))
 
 
 def _start(cmd, **kw):
@@ -331,7 +338,7 @@ def test_real_scheduler_and_worker_as_separate_processes(reference, tmp_path):
         )  # fmt: skip
         assert done.returncode == 0, done.stderr
         assert f"dask: 1 worker(s) at {address}" in done.stdout
-        xr.testing.assert_identical(load(out), load(reference))
+        assert_same_library(load(out), load(reference))
         assert json.loads((out / "library.json").read_text())["manoeuvres"]["startup"] == {
             "solved": 2
         }
@@ -352,3 +359,8 @@ def test_start_up_and_braking_over_a_2x2_grid(tmp_path):
     braking = lib.commands("braking", m=2250, u0=19)
     assert braking.f[0, 0] == pytest.approx(50.0) and braking.t[-1] == 15.0
     assert Path(tmp_path / "library.zarr").is_dir()
+    report = check_library(lib, 4, 0, EngineOptions(jobs=2))
+    fig = envelope_figure(lib, report)  # one row per manoeuvre: feasible region, samples
+    titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
+    assert len(titles) == 4 and titles[0].startswith("startup: grid points")
+    assert all(s["within_target"] == s["simulated"] for s in report["summary"].values())

@@ -10,11 +10,12 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from ..errors import EXIT_OCP_FAILED, EXIT_OK, ProblemError
+from ..errors import EXIT_OCP_FAILED, EXIT_OK, ProblemError, ToleranceError
 from ..io import INTERRUPTS
 from ..studies.engine import EngineOptions
 from ..studies.library.build import parse_grid, run_library
 from ..studies.library.check import check_library, check_markdown
+from ..studies.library.figures import envelope_figure
 from ..studies.library.read import Library
 from ..studies.library.store import SOLVED, STORE, summary
 from .console import bar_callback, say
@@ -78,9 +79,20 @@ def check_command(args: argparse.Namespace) -> int:
     )  # fmt: skip
     out.json("check.json", report)
     out.text("check.md", check_markdown(report))
+    figure = envelope_figure(library, report)
+    if figure is not None:
+        out.figures({"envelope": figure})
     out.commit()
     say(args, check_markdown(report))
-    say(args, f"wrote check.json, check.md to {args.out or args.library}")
+    names = "check.json, check.md" + (", envelope.png" if figure is not None else "")
+    say(args, f"wrote {names} to {args.out or args.library}")
+    over = {m: s["simulated"] - s["within_target"] for m, s in report["summary"].items()}
+    if any(over.values()):  # the files say which; the exit code must
+        worst = ", ".join(f"{m}: {n}" for m, n in over.items() if n)
+        raise ToleranceError(
+            f"off-grid residual sway above {report['target_residual_sway_rad']:g} rad at "
+            f"{worst} sample(s) (check.md)"
+        )
     return EXIT_OK
 
 

@@ -99,7 +99,7 @@ def run_library(
         values = [a.values[i] for a, i in zip(axes, index[:-1], strict=True)]
         hint = None
         if start is not None:
-            hint = {"start": start[1], "from": describe(axes, start[0])}
+            hint = {**start[1], "from": describe(axes, start[0])}
         return (sources[names[index[-1]]], point_overrides(axes, values), hint)
 
     frontier = Frontier(status.shape, todo) if warm else None
@@ -107,13 +107,13 @@ def run_library(
     def finished(index, outcome) -> dict:
         if isinstance(outcome, TaskFailure):
             outcome = {"status": FAILED, "reason": outcome.reason}
-        optimum = outcome.pop("warm_start", None)
+        optimum = outcome.pop("warm_start", None)  # the point's optima, for its neighbours
         write_point(store, ds, index, outcome)
         if progress:
             progress({**outcome, "manoeuvre": names[index[-1]], "total": status.size})
         if frontier is None:
             return {}
-        start = (index, optimum) if optimum is not None else None
+        start = (index, optimum) if optimum and any(optimum.values()) else None
         return {n: task(n, start) for n in frontier.after(index)}
 
     first = frontier.seeds() if frontier else todo

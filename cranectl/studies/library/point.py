@@ -35,12 +35,16 @@ from .store import FAILED, INFEASIBLE, SOLVED
 
 #: Intervals of the screening free-time problem (the file's N is for the long solve).
 SCREEN_INTERVALS = 20
-#: A point is infeasible when its screened shortest time exceeds ``(1 + margin) T``: the
-#: coarse grid's minimum time is an estimate, and a borderline point gets its long solve.
-SCREEN_MARGIN = 0.05
-#: IPOPT iterations of a long solve unless the file says otherwise (cold feasible points
-#: take 20-50).
-MAX_ITERATIONS = 200
+#: A point is infeasible when its screened shortest time exceeds ``(1 + margin) T``. The
+#: coarse grid's minimum time is an estimate (fewer controls: usually above the fine grid's),
+#: so a point within that error of the border may be called either way; one called
+#: feasible wrongly costs at most MAX_ITERATIONS. Measured on the paper's braking at 1 t,
+#: 10 m: screen 15.06 s against T = 15 s, and the N = 100 solve infeasible after 508
+#: iterations.
+SCREEN_MARGIN = 0.0
+#: IPOPT iterations of a long solve unless the file says otherwise (cold feasible points of
+#: the paper's start-up and braking took 19-96 over the 1-4 t, 10-35 m corners).
+MAX_ITERATIONS = 150
 
 
 def screen_problem(problem: Problem) -> Problem:
@@ -71,17 +75,22 @@ def long_problem(problem: Problem) -> Problem:
     return problem.replace(optimal=dataclasses.replace(opt, ipopt=ipopt))
 
 
-def shortest_time(source: ProblemSource, problem: Problem) -> float | None:
-    """The screened shortest manoeuvre time [s] of ``problem``, or ``None`` if the free-time
-    problem has no solution up to ``3 T``."""
+def shortest_time(
+    source: ProblemSource, problem: Problem, start: WarmStart | None = None
+) -> tuple[float | None, WarmStart | None]:
+    """The screened shortest manoeuvre time [s] of ``problem`` (``None`` if the free-time
+    problem has no solution up to ``3 T``) and its optimum, to start a neighbour's screen."""
     screen = worker_cached(
         "screen", source.key,
         lambda: Optimizer(screen_problem(source.load()), verbose=False, threads=1),
     )  # fmt: skip
     try:
-        return float(screen.solve(screen_problem(problem)).final_time)
+        result = screen.solve(screen_problem(problem), warm_start=start)
     except OCPError:
-        return None
+        if start is not None:  # a neighbour's optimum is a start, not a proof: from cold
+            return shortest_time(source, problem)
+        return None, None
+    return float(result.final_time), WarmStart.from_result(result.solution, screen.transcription)
 
 
 def solve_point(
@@ -89,16 +98,19 @@ def solve_point(
 ) -> dict:
     """One library task: the screen, then (if it may be feasible) the long solve.
 
-    ``warm``: ``{"start": WarmStart, "from": "m = 2000, u0 = 20"}`` of a solved neighbour.
-    Returns the point's outcome for :func:`~.store.write_point`, and its optimum as
+    ``warm``: a finished neighbour's optima, ``{"from": "m = 2000, u0 = 20", "screen":
+    WarmStart | None, "long": WarmStart | None}``; each solve starts from its own.
+    Returns the point's outcome for :func:`~.store.write_point`, and its optima as
     ``warm_start`` for its neighbours (not stored).
     """
     start = time.perf_counter()
-    out: dict = {"reason": "", "shortest_time_s": np.nan}
+    warm = warm or {}
+    out: dict = {"reason": "", "shortest_time_s": np.nan, "warm_start": {}}
     try:
         problem = source.load(overrides)
         T = float(problem.optimal.final_time)
-        T_min = shortest_time(source, problem)
+        T_min, screened = shortest_time(source, problem, warm.get("screen"))
+        out["warm_start"] = {"from": None, "screen": screened, "long": None}
         out["shortest_time_s"] = np.nan if T_min is None else T_min
         if T_min is None or T_min > (1.0 + SCREEN_MARGIN) * T:
             found = "none up to 3 T" if T_min is None else f"{T_min:.2f} s"
@@ -106,6 +118,7 @@ def solve_point(
             return {**out, "status": INFEASIBLE, "reason": reason, "path": "screen",
                     "solve_time_s": time.perf_counter() - start}  # fmt: skip
         out.update(_long_solve(source, problem, warm))
+        out["warm_start"]["long"] = out.pop("long_start")
     except OCPError as exc:
         out.update(status=INFEASIBLE, reason=str(exc), path=_path(warm) + ": failed")
     except CraneError as exc:
@@ -114,12 +127,12 @@ def solve_point(
     return out
 
 
-def _long_solve(source: ProblemSource, problem: Problem, warm: dict | None) -> dict:
+def _long_solve(source: ProblemSource, problem: Problem, warm: dict) -> dict:
     optimizer = worker_cached(
         "optimizer", source.key,
         lambda: Optimizer(long_problem(source.load()), verbose=False, threads=1),
     )  # fmt: skip
-    result = optimizer.solve(long_problem(problem), warm_start=warm["start"] if warm else None)
+    result = optimizer.solve(long_problem(problem), warm_start=warm.get("long"))
     sol, tr = result.solution, result.trajectory
     t = np.asarray(sol.t_grid, dtype=float)
     # The references the re-simulation applied, at the knots (piecewise linear, so exact).
@@ -130,10 +143,10 @@ def _long_solve(source: ProblemSource, problem: Problem, warm: dict | None) -> d
         "iterations": int(sol.iterations),
         "metrics": dict(result.metrics),
         "path": _path(warm),
-        "warm_start": WarmStart.from_result(sol, optimizer.transcription),
+        "long_start": WarmStart.from_result(sol, optimizer.transcription),
     }
 
 
-def _path(warm: dict | None) -> str:
+def _path(warm: dict) -> str:
     """What the long solve was: the transcription and its start."""
-    return "collocation, " + (f"warm from {warm['from']}" if warm else "cold")
+    return "collocation, " + (f"warm from {warm['from']}" if warm.get("long") else "cold")
