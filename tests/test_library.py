@@ -24,7 +24,7 @@ from cranectl.analysis.metrics import compute_metrics
 from cranectl.errors import OCPError, ProblemError
 from cranectl.optimal import Optimizer
 from cranectl.studies.engine import EngineOptions
-from cranectl.studies.library.build import parse_grid, run_library
+from cranectl.studies.library.build import Frontier, parse_grid, run_library
 from cranectl.studies.library.check import check_library
 from cranectl.studies.library.figures import envelope_figure
 from cranectl.studies.library.read import Library, read_breakpoint_table, simulate_commands
@@ -159,6 +159,19 @@ def test_interpolation_refuses_unsolved_corners_outside_range_and_unknown_axes()
         lib.commands(m=2000, u0=20, z=40)
     with pytest.raises(ProblemError, match="^u0: missing"):
         lib.commands(m=2000)
+
+
+def test_frontier_grows_from_the_centre_and_reaches_parts_cut_off_by_finished_points():
+    shape = (3, 3, 2)  # 3 x 3 cranes, 2 manoeuvres
+    everything = list(np.ndindex(shape))
+    frontier = Frontier(shape, everything)
+    assert frontier.seeds() == [(1, 1, 0), (1, 1, 1)]
+    assert sorted(frontier.after((1, 1, 0))) == [(0, 1, 0), (1, 0, 0), (1, 2, 0), (2, 1, 0)]
+    # A resumed store: only two opposite corners of manoeuvre 0 are left, nothing joins them.
+    frontier = Frontier(shape, [(0, 0, 0), (2, 2, 0)])
+    assert frontier.seeds() == [(0, 0, 0)]  # nearest the centre, ties by index
+    assert frontier.after((0, 0, 0)) == [(2, 2, 0)]  # nothing running: the next part
+    assert frontier.after((2, 2, 0)) == []
 
 
 # ---------------------------------------------------------------------------------------
