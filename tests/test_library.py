@@ -190,10 +190,26 @@ def test_library_stores_every_point_solved_with_its_knots(reference):
 def test_each_point_records_its_path_and_its_screened_shortest_time(reference):
     ds = load(reference)
     paths = sorted(ds["path"].values.ravel())
-    assert paths[0] == "collocation, cold" and paths[1].startswith("collocation, warm from m = ")
+    assert paths == ["collocation, cold", "collocation, warm from m = 2000"]
     shortest = ds["shortest_time_s"].values
     assert np.all((shortest > 5.0) & (shortest < 20.0))  # feasible at T = 20 s, not trivially
     assert np.all(ds["iterations"].values > 0)
+
+
+def test_points_on_the_control_model_are_re_simulated_on_the_full_model(tmp_path):
+    """The fast path: control-model shooting, the full model's re-simulation in the store
+    (polished where it missed the residual-sway bound, and the path says so)."""
+    ds = run_library(
+        PAPER, COARSE, parse_grid(["crane.m=2000"]), tmp_path, "none", EngineOptions(jobs=1),
+        model="control",
+    )  # fmt: skip
+    point = ds.isel(m=0, manoeuvre=0)
+    path = str(point["path"].values)
+    assert str(point["status"].values) == "solved" and path.startswith("control shooting, cold")
+    bound = Library(ds).problem("startup", m=2000).optimal.residual_sway
+    assert float(point["residual_sway_rad"]) <= bound or path.endswith(
+        "polished by full collocation"
+    )
 
 
 def test_a_point_too_short_for_its_crane_is_screened_infeasible_without_a_long_solve(tmp_path):

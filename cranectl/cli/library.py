@@ -54,7 +54,7 @@ def library_command(args: argparse.Namespace) -> int:
     ds = run_library(
         args.problem, args.set, axes, args.out, braking=args.braking, options=engine_options(args),
         progress=_bar(args), announce=None if args.quiet else lambda text: say(args, text),
-        warm=not args.cold,
+        warm=not args.cold, model=args.library_model,
     )  # fmt: skip
     info = summary(ds)
     out.json("library.json", info)

@@ -142,6 +142,11 @@ def _add_study_verbs(sub) -> None:
         " of PROBLEM's *startup* name; 'none': start-up only)",
     )  # fmt: skip
     lib.add_argument(
+        "--model", dest="library_model", choices=("full", "control"), default="full",
+        help="the long solves' model: full (collocation; default) or control (multiple "
+        "shooting, re-simulated on the full model, polished where needed)",
+    )  # fmt: skip
+    lib.add_argument(
         "--cold", action="store_true",
         help="start every point from the file's guess (default: from a solved neighbour)",
     )  # fmt: skip

@@ -72,8 +72,18 @@ def run_library(
     progress: Callable[[dict], None] | None = None,
     announce: Callable[[str], None] | None = None,
     warm: bool = True,
+    model: str = "full",
 ):
     """Compute every pending point of the library in ``out_dir``; returns the loaded dataset.
+
+    ``model``: ``full`` (full-model collocation) or ``control`` (each long solve on the
+    control model by multiple shooting, re-simulated on the full model and polished by a
+    full-model collocation solve where the re-simulated residual sway exceeds
+    ``optimal.residual_sway``), set as ``--set`` overrides, so the store's problems say it.
+    ``full`` is the default: measured side by side in one process (load ~15 on 2 cores),
+    the control model's shooting solve took 87 s cold and 100 s warm against 36 s and 24 s
+    for full collocation (CasADi's VM; compiled, the control model's derivatives need a
+    ~500 s first build).
 
     With ``warm`` a point starts from a solved grid neighbour's optimum: the grid is solved
     outward from one seed per manoeuvre (its centre), each finished point submitting its
@@ -81,7 +91,7 @@ def run_library(
     submitted at once. ``progress(entry)`` is called once per (grid point, manoeuvre),
     reused ones first (``entry["reused"]``), then as each finishes.
     """
-    sources = manoeuvre_sources(problem_path, overrides, braking)
+    sources = manoeuvre_sources(problem_path, [*overrides, *MODELS[model]], braking)
     for values in product(*(sorted({a.values[0], a.values[-1]}) for a in axes)):
         for source in sources.values():
             source.load(point_overrides(axes, values))  # grid keys and ends are valid
@@ -120,6 +130,13 @@ def run_library(
     tasks = {index: task(index) for index in first}
     run_tasks(solve_point, tasks, finished, options or EngineOptions(), announce)
     return load(store)
+
+
+#: The long solve's model -> its ``--set`` overrides.
+MODELS = {
+    "control": ("optimal.model=control", "optimal.transcription=multiple_shooting"),
+    "full": ("optimal.model=full", "optimal.transcription=collocation"),
+}
 
 
 def describe(axes: Sequence[GridAxis], index: tuple[int, ...]) -> str:

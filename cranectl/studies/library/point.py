@@ -57,6 +57,8 @@ def screen_problem(problem: Problem) -> Problem:
     )  # fmt: skip
     free = dataclasses.replace(
         opt,
+        model="full",  # the control model's OCP has a fixed final time
+        transcription="collocation",
         free_final_time=True,
         final_time=3.0 * opt.final_time,
         min_final_time=0.25 * opt.final_time,
@@ -120,7 +122,7 @@ def solve_point(
         out.update(_long_solve(source, problem, warm))
         out["warm_start"]["long"] = out.pop("long_start")
     except OCPError as exc:
-        out.update(status=INFEASIBLE, reason=str(exc), path=_path(warm) + ": failed")
+        out.update(status=INFEASIBLE, reason=str(exc), path=_path(problem, warm) + ": failed")
     except CraneError as exc:
         out.update(status=FAILED, reason=f"{type(exc).__name__}: {exc}", path="")
     out["solve_time_s"] = time.perf_counter() - start
@@ -135,6 +137,9 @@ def _long_solve(source: ProblemSource, problem: Problem, warm: dict) -> dict:
     result = optimizer.solve(long_problem(problem), warm_start=warm.get("long"))
     sol, tr = result.solution, result.trajectory
     t = np.asarray(sol.t_grid, dtype=float)
+    polished = result.model != problem.optimal.model  # "control + full polish"
+    # A polished optimum is the full model's: no start for a neighbour's control solve.
+    start = None if polished else WarmStart.from_result(sol, optimizer.transcription)
     # The references the re-simulation applied, at the knots (piecewise linear, so exact).
     return {
         "status": SOLVED,
@@ -142,11 +147,12 @@ def _long_solve(source: ProblemSource, problem: Problem, warm: dict) -> dict:
         "f": np.vstack([np.interp(t, tr.t, tr[name]) for name in ("f1", "f2")]),
         "iterations": int(sol.iterations),
         "metrics": dict(result.metrics),
-        "path": _path(warm),
-        "long_start": WarmStart.from_result(sol, optimizer.transcription),
+        "path": _path(problem, warm) + (", polished by full collocation" if polished else ""),
+        "long_start": start,
     }
 
 
-def _path(warm: dict) -> str:
-    """What the long solve was: the transcription and its start."""
-    return "collocation, " + (f"warm from {warm['from']}" if warm.get("long") else "cold")
+def _path(problem: Problem, warm: dict) -> str:
+    """What the long solve was: its model and transcription, and its start."""
+    how = {"control": "control shooting"}.get(problem.optimal.model, "collocation")
+    return f"{how}, " + (f"warm from {warm['from']}" if warm.get("long") else "cold")
