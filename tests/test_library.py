@@ -391,5 +391,5 @@ def test_start_up_and_braking_over_a_2x2_grid(tmp_path):
     report = check_library(lib, 4, 0, EngineOptions(jobs=2))
     fig = envelope_figure(lib, report)  # one row per manoeuvre: feasible region, samples
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
-    assert len(titles) == 4 and titles[0].startswith("startup: grid points")
+    assert len(titles) == 4 and titles[0].startswith("startup, T = 20 s")
     assert all(s["within_target"] == s["simulated"] for s in report["summary"].values())

@@ -75,7 +75,7 @@ def _feasible_region(ax, library: Library, manoeuvre: str, names: list[str]) -> 
             ax.scatter(px, py, marker=marker, color=colour, label=label, zorder=3)
     ax.set_xlabel(f"{names[0]} ({library.keys[names[0]]})")
     ax.set_ylabel(f"{names[1]} ({library.keys[names[1]]})")
-    ax.set_title(f"{manoeuvre}: grid points (T = {T:g} s; red line: shortest time = T)")
+    ax.set_title(f"{manoeuvre}, T = {T:g} s (red: shortest time = T)", fontsize=10)
     ax.legend(fontsize=8, loc="best")
 
 
@@ -106,8 +106,9 @@ def _interpolation_error(fig, ax, report: dict, manoeuvre, names, library: Libra
     ax.set_xlabel(f"{names[0]} ({library.keys[names[0]]})")
     ax.set_ylabel(f"{names[1]} ({library.keys[names[1]]})")
     ax.set_title(
-        f"{manoeuvre}: {len(done)} random cranes re-simulated "
-        f"({int(solved.sum())}/{solved.size} grid points solved; red: target)"
+        f"{manoeuvre}: {len(done)} off-grid cranes, {int(solved.sum())}/{solved.size} "
+        "grid points solved (red: target)",
+        fontsize=10,
     )
 
 
