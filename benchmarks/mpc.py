@@ -2,7 +2,9 @@
 
     python -m benchmarks.mpc [problems/mpc_gust.yaml ...] [--set KEY=VALUE ...]
 
-Runs each problem's closed loop with ``realtime`` on (an overrunning step falls back to the
+Runs each problem's closed loop (``mpc.solver``: warm IPOPT re-solves of the full model's
+collocation OCP, or the real-time iteration on the control model, whose preparation phase
+is timed apart from the step) with ``realtime`` on (an overrunning step falls back to the
 previous plan, as on the crane) and prints, per scenario, the sample time, the step times'
 median, 90th and 99th percentiles and maximum, the overruns and fallbacks, IPOPT's
 iterations per step, and the targets (every step below the sample time, the 99th percentile
@@ -22,7 +24,13 @@ import numpy as np
 from cranectl.problem import load_problem
 from cranectl.studies.mpc import run_mpc_study
 
-DEFAULT = ("problems/mpc_gust.yaml", "problems/mpc_startup.yaml", "problems/mpc_operator.yaml")
+DEFAULT = (
+    "problems/mpc_gust.yaml",
+    "problems/mpc_rti_gust.yaml",
+    "problems/mpc_startup.yaml",
+    "problems/mpc_operator.yaml",
+    "problems/mpc_sidewind.yaml",
+)
 
 
 def main() -> None:
@@ -33,9 +41,9 @@ def main() -> None:
     warnings.simplefilter("ignore")
     print(f"# {platform.node()} {platform.processor() or platform.machine()}, "
           f"{time.strftime('%Y-%m-%d %H:%M')}")  # fmt: skip
-    head = "| scenario | T_s [s] | median | p90 | p99 | max | overruns | fallbacks | iter med/max |"
-    print(head + " real time |")
-    print("|" + "---|" * 10)
+    head = "| scenario | solver | T_s [s] | median | p90 | p99 | max | overruns | fallbacks "
+    print(head + "| iter med/max | real time | preparation med / p99 / max |")
+    print("|" + "---|" * 12)
     for path in args.problems:
         problem = load_problem(path, args.set)
         study = run_mpc_study(problem)
@@ -45,9 +53,16 @@ def main() -> None:
         p50, p90, p99 = np.percentile(st, [50, 90, 99])
         ok = st.max() < Ts and p99 < 0.5 * Ts
         fallbacks = sum(r.fallback for r in loop.steps)
-        print(f"| {problem.name} | {Ts:g} | {p50:.3f} | {p90:.3f} | {p99:.3f} | {st.max():.3f} "
-              f"| {len(loop.overruns)}/{st.size} | {fallbacks} | {int(np.median(it))}/{it.max()} "
-              f"| {'yes' if ok else 'no'} |")  # fmt: skip
+        prep = loop.preparation_s
+        phase = (
+            "-"
+            if prep is None
+            else (f"{np.median(prep):.4f} / {np.percentile(prep, 99):.4f} / {prep.max():.4f}")
+        )
+        iters = f"{int(np.median(it))}/{it.max()}"
+        print(f"| {problem.name} | {problem.mpc.solver} | {Ts:g} | {p50:.4f} | {p90:.4f} "
+              f"| {p99:.4f} | {st.max():.4f} | {len(loop.overruns)}/{st.size} | {fallbacks} "
+              f"| {iters} | {'yes' if ok else 'no'} | {phase} |")  # fmt: skip
         for key, m in study["metrics"].items():
             extra = {k: m.get(k) for k in ("gust_recovery_s", "residual_radial_sway_rad")}
             print(f"|   {key} | residual sway {m['residual_sway_rad']:.3g} rad | {extra} |")

@@ -57,6 +57,8 @@ class ClosedLoop:
     steps: list[StepRecord]
     step_times_s: np.ndarray
     overruns: list[int] = field(default_factory=list)
+    #: Wall time of each sample's preparation [s] (the real-time iteration's; else ``None``).
+    preparation_s: np.ndarray | None = None
 
 
 def make_plant(problem: Problem, substeps: int) -> tuple[Plant, np.ndarray]:

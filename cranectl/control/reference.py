@@ -32,11 +32,21 @@ class Reference:
     preview: bool = True
     track_frequencies: bool = True
     steps: tuple[float, ...] = ()
+    #: The planned motion's sway ``(ν_r, ν_t, ν̇_r, ν̇_t) (4, n)`` at ``t`` (``None``: the
+    #: steady sway is the reference), for a controller that tracks the whole motion.
+    sway: np.ndarray | None = None
 
     def at(self, t: np.ndarray) -> np.ndarray:
         """The signals at times ``t`` (held before the first and after the last sample)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         return np.vstack([np.interp(t, self.t, v) for v in self.values])
+
+    def sway_knots(self, t_now: float, offsets: np.ndarray) -> np.ndarray | None:
+        """The planned sway's knot values ``(4, len(offsets))`` (``None`` without a plan)."""
+        if self.sway is None:
+            return None
+        t = t_now + np.asarray(offsets)
+        return np.vstack([np.interp(t, self.t, v) for v in self.sway])
 
     def knots(self, t_now: float, offsets: np.ndarray) -> np.ndarray:
         """The knot values ``(4, len(offsets))`` of a horizon starting at ``t_now``."""
@@ -47,7 +57,8 @@ class Reference:
 
 def optimal_reference(tr: Trajectory) -> Reference:
     """Track an open-loop optimal (re-simulated) motion ``tr``."""
-    return Reference(tr.t, np.vstack([tr["phi_dot"], tr["u_dot"], tr["f1"], tr["f2"]]))
+    sway = np.vstack([tr["nu_r"], tr["nu_t"], tr["nu_r_dot"], tr["nu_t_dot"]])
+    return Reference(tr.t, np.vstack([tr["phi_dot"], tr["u_dot"], tr["f1"], tr["f2"]]), sway=sway)
 
 
 def hold_reference(X0: np.ndarray) -> Reference:

@@ -188,6 +188,12 @@ class Mpc:
         metadata={"doc": "'optimal': the open-loop optimal start-up; 'operator': the joystick; "
                   "'hold': the initial references (steady slewing)"},
     )  # fmt: skip
+    solver: Literal["ipopt", "rti"] = field(
+        default="ipopt",
+        metadata={"doc": "'ipopt': warm IPOPT re-solves of the full model's collocation OCP; "
+                  "'rti': one Gauss-Newton QP per sample on the control model's shooting OCP "
+                  "(interval = sample time)"},
+    )  # fmt: skip
     t_end: float = _num("s", "closed-loop run time", default=30.0)
     sample_time: float = _num("s", "control sample time", default=0.2)
     horizon: float | None = _num("s", "prediction horizon (none: 1.1 pendulum periods)")

@@ -20,6 +20,7 @@ import numpy as np
 from ..analysis.metrics import CALM_SWAY, compute_metrics
 from ..control.loop import ClosedLoop, make_plant, run_closed_loop
 from ..control.reference import hold_reference, operator_reference, optimal_reference
+from ..control.rti_loop import run_rti_loop
 from ..errors import ProblemError
 from ..optimal import Optimizer
 from ..problem import Problem, bind
@@ -136,7 +137,8 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
         baselines = {"open_loop": lambda t: np.tile(f0[:, None], (1, np.size(t)))}
     progress("closed loop ...")
     start = time.perf_counter()
-    loop = run_closed_loop(problem, reference, realtime=realtime)
+    run = run_rti_loop if settings.solver == "rti" else run_closed_loop
+    loop = run(problem, reference, realtime=realtime)
     wall = time.perf_counter() - start
     true = bind(plant_problem(problem))
     trajectories = {"closed_loop": with_steady(loop.trajectory, true)}

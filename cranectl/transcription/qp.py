@@ -31,7 +31,7 @@ import numpy as np
 #: HPIPM options (see the module docstring); ``warm_start`` 2 takes primal and dual guesses.
 HPIPM_RTI_OPTIONS: dict[str, Any] = {
     "mode": "robust",
-    "iter_max": 50,
+    "iter_max": 100,
     "warm_start": 0,
     **dict.fromkeys(("res_g_max", "res_b_max", "res_d_max", "res_m_max"), 1e-8),
 }

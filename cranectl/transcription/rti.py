@@ -114,7 +114,7 @@ class RealTimeIteration:
         check_statement(ocp, method, residuals)
         if qp_solver not in QP_SOLVERS:
             raise ValueError(f"qp_solver must be one of {sorted(QP_SOLVERS)}, got {qp_solver!r}")
-        self.ocp, self.method = ocp, method
+        self.ocp, self.method, self.residuals = ocp, method, residuals
         self.layout = layout = Layout(ocp, method, order="stages")
         self._qp_data, self.compiled_from_cache = compiled_qp_function(
             ocp, method, layout, residuals, compile
@@ -192,9 +192,14 @@ class RealTimeIteration:
             x0s = as_vector(x0, self.layout.nx, 0.0, "x0") / self.layout.sx
             i = self._x0_index
             data["lbx"][i] = data["ubx"][i] = x0s - self.w[i]
+        bounds = [data[k] for k in ("lba", "uba", "lbx", "ubx")]
+        if not all(np.all(~np.isnan(b)) for b in bounds):  # a linearisation that failed
+            elapsed = time.perf_counter() - start
+            status = "non-finite linearisation"
+            u0, cost = self.first_control(), data["cost"]
+            return RtiStep(False, status, 0, u0, data["time"], elapsed, cost, 0.0)
         sol = self.qp.solve(
-            data["H"], data["q"], data["A"], data["lba"], data["uba"],
-            data["lbx"], data["ubx"], self.lam_a, self.lam_x,
+            data["H"], data["q"], data["A"], *bounds, self.lam_a, self.lam_x,
         )  # fmt: skip
         ok = sol.success and bool(np.all(np.isfinite(sol.dw)))
         step = 0.0
@@ -213,15 +218,23 @@ class RealTimeIteration:
         self.prepare(p)
         return self.feedback(x0)
 
-    def shift(self, p: ArrayLike | None = None) -> None:
-        """Move the primal and dual values one stage earlier (see the module docstring)."""
+    def shift(self, p: ArrayLike | None = None, u_last: ArrayLike | None = None) -> None:
+        """Move the primal and dual values one stage earlier (see the module docstring).
+
+        ``u_last`` (physical units): the control of the appended interval, default the
+        last one repeated.
+        """
         lay = self.layout
         nx, ns, N = lay.nx, lay.nx + lay.nu, lay.N
         p_val = as_vector(p, self.ocp.n_p, 0.0, "p") if self.ocp.n_p else np.zeros(0)
         w = self.w
         Z = w[: ns * N].reshape(N, ns)
         xN, uN = w[ns * N :], Z[-1, nx:]
+        if u_last is not None:
+            uN = as_vector(u_last, lay.nu, 0.0, "u_last") / lay.su
         x_new = np.asarray(self._stage(xN, uN, p_val)[0]).ravel()
+        if not np.all(np.isfinite(x_new)):  # the model undefined there: hold the state
+            x_new = xN.copy()
         Z = np.vstack([Z[1:], np.concatenate([xN, uN])[None, :]])
         self.w = np.concatenate([Z.ravel(), x_new])
         lx = self.lam_x[: ns * N].reshape(N, ns)

@@ -1,0 +1,113 @@
+r"""The MPC step by real-time iteration on the control model, with its fallback.
+
+Per sample ``t_k`` (interval length = sample time, so the plan shifts by one stage):
+
+* after ``w_k`` is applied (while the plant moves): :meth:`RtiController.prepare` shifts
+  the iterate (primal and dual values one stage earlier) and linearises it for the next
+  sample's parameters: the reference knots at ``t_{k+1}`` and the disturbance the
+  estimator predicts;
+* at ``t_{k+1}`` (the controller's step, timed): the estimator's update, then
+  :meth:`RtiController.feedback` with the estimate: the QP, and the first rates.
+
+A failed QP leaves the iterate at the shifted plan, whose first rates are applied (the
+fallback); a step that overran the sample time (``realtime``) is rejected the same way
+(:meth:`RtiController.reject` restores the shifted plan).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..problem import Setup
+from ..problem.mpc_schema import Mpc
+from ..transcription import Guess, RealTimeIteration
+from .mpc import StepRecord
+from .reference import Reference
+from .rti_ocp import build_rti_ocp
+
+
+class RtiController:
+    """The RTI controller of the module docstring.
+
+    Parameters
+    ----------
+    setup
+        The controller's bound problem (limits, weights, nominal parameters).
+    model
+        The control model.
+    settings, reference, horizon
+        The ``mpc:`` section, what to track, the horizon [s].
+    fail_steps
+        Step indices whose QP is treated as failed (to test the fallback).
+    """
+
+    def __init__(self, setup: Setup, model, settings: Mpc, reference: Reference,
+                 horizon: float, fail_steps: frozenset[int] = frozenset()):  # fmt: skip
+        self.setup, self.model, self.reference = setup, model, reference
+        ocp, method, lsq, self.layout = build_rti_ocp(
+            setup, model, settings, horizon, reference.track_frequencies,
+            sway_reference=reference.sway is not None,
+        )  # fmt: skip
+        self.rti = RealTimeIteration(ocp, method, lsq, compile=bool(settings.compile))
+        self.fail_steps = fail_steps
+        self._offsets = np.linspace(0.0, self.layout.horizon, self.layout.N + 1)
+        self._k = 0
+        self._started = False
+        self._saved: tuple | None = None
+        self.preparation_s = 0.0
+
+    def parameters(self, t: float, d: np.ndarray) -> np.ndarray:
+        """``P`` at time ``t`` for disturbance ``d``."""
+        knots = self.reference.knots(t, self._offsets)
+        if self.layout.sway_reference:
+            knots = np.vstack([knots, self.reference.sway_knots(t, self._offsets)])
+        return self.layout.pack(self.setup.p, d, knots)
+
+    def start(self, X: np.ndarray, d: np.ndarray, iterations: int = 10) -> None:
+        """A cold start at ``(x, f) = X``: the constant guess, iterated to convergence."""
+        Y0 = np.append(X, 0.0)
+        t = self._offsets
+        x = np.vstack([np.tile(Y0[:-1, None], (1, t.size)), t])
+        self.rti.initialise(Guess(x=x, u=np.zeros((3, self.layout.N))))
+        P = self.parameters(0.0, d)
+        for _ in range(iterations):
+            step = self.rti.step(Y0, P)
+            if not step.success or step.step_norm < 1e-9:
+                break
+        self.prepare(0.0, d, shift=False)
+        self._started = True
+
+    def prepare(self, t: float, d: np.ndarray, shift: bool = True) -> float:
+        """Shift (``shift``) and linearise for the sample at ``t``; return the wall time."""
+        start = time.perf_counter()
+        P = self.parameters(t, d)
+        if shift:
+            # The appended interval holds the references (zero rates, no slack): repeating
+            # the last rates ramps the plan's tail out of the motors' stable branch.
+            self.rti.shift(P, u_last=np.zeros(3))
+        self.rti.prepare(P)
+        self._saved = (self.rti.w.copy(), self.rti.lam_a.copy(), self.rti.lam_x.copy())
+        self.preparation_s = time.perf_counter() - start
+        return self.preparation_s
+
+    def feedback(self, t: float, X: np.ndarray) -> tuple[np.ndarray, StepRecord]:
+        """The rates [Hz/s] from the estimate ``X = (x, f)`` at ``t``, and the record."""
+        step = self.rti.feedback(np.append(X, 0.0))
+        ok = step.success and self._k not in self.fail_steps
+        if step.success and not ok:  # a forced failure: back to the shifted plan
+            self._restore()
+        self._k += 1
+        record = StepRecord(t, step.feedback_s, step.qp_iterations, ok, step.status,
+                            not ok, step.cost)  # fmt: skip
+        return self.rti.first_control()[:2].copy(), record
+
+    def reject(self) -> np.ndarray:
+        """Discard this step's QP step (it came too late): the shifted plan's first rates."""
+        self._restore()
+        return self.rti.first_control()[:2].copy()
+
+    def _restore(self) -> None:
+        w, lam_a, lam_x = self._saved
+        self.rti.w, self.rti.lam_a, self.rti.lam_x = w.copy(), lam_a.copy(), lam_x.copy()
