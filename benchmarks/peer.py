@@ -97,6 +97,7 @@ def solve_with_rockit(
     start = time.perf_counter()
     cocp = explicit_statement(problem)
     o, meth = cocp.ocp, cocp.method
+    numbers = _numbers(cocp, problem)
     if o.free_time:
         raise NotImplementedError("the peer benchmark states the fixed-final-time start-up")
     N, T = meth.N, float(o.T)
@@ -108,7 +109,7 @@ def solve_with_rockit(
     X = ocp.state(o.nx, scale=sx)
     w = ocp.control(o.nu, scale=su)
     P = ocp.parameter(o.n_p)
-    ocp.set_value(P, cocp.parameters)
+    ocp.set_value(P, numbers.parameters)
     xdot = _state_derivative(o)(X, w, P)
     ocp.set_der(X, xdot, scale=sx / h)
 
@@ -140,7 +141,7 @@ def solve_with_rockit(
     else:
         raise NotImplementedError("terminal inequalities are not needed for the start-up")
 
-    guess = cocp.guess
+    guess = numbers.guess
     t_grid = np.linspace(0.0, T, N + 1)
     interp = ca.interpolant("guess_x", "linear", [t_grid], np.asarray(guess.x).T.ravel())
     ocp.set_initial(X, interp(ocp.t))
@@ -173,6 +174,15 @@ def solve_with_rockit(
         x_grid=np.asarray(x_grid, float).T,
         u=np.asarray(u, float).T[:, :N],
     )
+
+
+def _numbers(cocp: CraneOCP, problem: Problem):
+    """The crane's ``P`` and guess: :meth:`CraneOCP.numbers` (older trees bundled them)."""
+    if hasattr(cocp, "numbers"):
+        from cranectl.problem import bind
+
+        return cocp.numbers(bind(problem))
+    return cocp
 
 
 def explicit_statement(problem: Problem) -> CraneOCP:

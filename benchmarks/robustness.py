@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 
 from cranectl.optimal import CRANE_WARM_START, build_crane_ocp
+from cranectl.problem import bind
 from cranectl.transcription import Transcription
 
 from .optimal_control import problem_for
@@ -57,10 +58,11 @@ def main(argv=None) -> int:
     warm_options = {**CRANE_WARM_START, **_options(args.warm_option)}
     total_it = total_time = failures = 0
     for N in args.N:
-        nominal = build_crane_ocp(problem_for(N))
+        statement = build_crane_ocp(problem_for(N))  # built once; each crane changes P
+        nominal = statement.numbers(bind(problem_for(N)))
         tr = Transcription(
-            nominal.ocp,
-            nominal.method,
+            statement.ocp,
+            statement.method,
             ipopt,
             verbose=False,
             warm_start_options=warm_options,
@@ -71,7 +73,8 @@ def main(argv=None) -> int:
         for name, overrides in cranes.items():
             if args.warm and name == "nominal":
                 continue
-            cocp = nominal if name == "nominal" else build_crane_ocp(problem_for(N, *overrides))
+            other = bind(problem_for(N, *overrides))
+            cocp = nominal if name == "nominal" else statement.numbers(other)
             if args.warm:
                 res = tr.solve(p=cocp.parameters, warm_start=base)
             else:

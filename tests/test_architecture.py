@@ -183,3 +183,89 @@ def test_long_functions_say_why():
                 if not any(line.strip().startswith("# Long:") for line in head):
                     unexplained.append(f"{module}.{node.name} ({_body_lines(node)} lines)")
     assert not unexplained, unexplained
+
+
+#: Names under which the layers above the model hold a crane vector (a state, an input, a
+#: model or OCP parameter vector, a disturbance, or a model Function's named output) or an
+#: array laid out like one (scales, bounds, Jacobians). Outside ``model/`` these are read by
+#: name (``model.state(x).phi_dot``, ``model.index("u")``), never by position.
+CRANE_VECTORS = frozenset(
+    "x X Y q qd qdd xdot Xdot Ydot ydot X_init x0 X0 xf x_grid x_colloc x_nodes f f0 fs f_s "
+    "supply tau tau_rate sway sig p ps P d state refs Xg w u U z Z x_lb x_ub scale x_scale "
+    "T_y dpos dvel slope pos xs x_hat z_hat X_ref Y0 Y_init f_end end_f qd_end rhs M "
+    "to_model from_model state_scale defect_scale".split()
+)
+#: Layers whose vectors are not the crane's: the model owns the layout, and the
+#: transcription is model-agnostic (its ``x`` is any OCP's).
+_LAYOUT_OWNERS = {"model", "transcription"}
+
+
+def _is_integer_index(node: ast.AST) -> bool:
+    """An integer literal, or a slice whose given bounds are all integer literals."""
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        node = node.operand
+    if isinstance(node, ast.Constant):
+        return isinstance(node.value, int) and not isinstance(node.value, bool)
+    if isinstance(node, ast.Slice):
+        bounds = [b for b in (node.lower, node.upper) if b is not None]
+        return bool(bounds) and all(_is_integer_index(b) for b in bounds)
+    return False
+
+
+def _vector_name(node: ast.AST) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        return node.attr
+    if isinstance(node, ast.Call):
+        return _vector_name(node.func)
+    return None
+
+
+def crane_subscripts(source: str) -> list[str]:
+    """``line: expression`` of every integer subscript of a crane vector in ``source``.
+
+    The first index is the vector's own axis (``X[12:14, 0]`` counts, ``X[:, -1]`` does
+    not: a time index).
+    """
+    hits = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Subscript) or _vector_name(node.value) not in CRANE_VECTORS:
+            continue
+        index = node.slice.elts[0] if isinstance(node.slice, ast.Tuple) else node.slice
+        if _is_integer_index(index):
+            hits.append(f"{node.lineno}: {ast.unparse(node)}")
+    return hits
+
+
+def crane_subscripts_in(package: Path) -> dict[str, list[str]]:
+    """:func:`crane_subscripts` of every module of ``package`` outside the layout owners."""
+    out = {}
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package)
+        if len(rel.parts) > 1 and rel.parts[0] not in _LAYOUT_OWNERS:
+            hits = crane_subscripts(path.read_text())
+            if hits:
+                out[str(rel)] = hits
+    return out
+
+
+def test_no_integer_subscript_of_a_crane_vector():
+    """Outside ``model/`` a crane vector is read by name, not by position (issue #19)."""
+    found = crane_subscripts_in(PACKAGE)
+    counts = {module: len(hits) for module, hits in found.items()}
+    assert counts == _NOT_YET_NAMED, "\n".join(
+        f"{m}: {h}" for m, h in found.items() if counts[m] != _NOT_YET_NAMED.get(m)
+    )
+
+
+def test_the_subscript_check_sees_a_planted_index():
+    planted = "def f(model, x, sol):\n    a = x[6] + sol.x_grid[12:14, 0]\n    return a\n"
+    assert crane_subscripts(planted) == ["2: x[6]", "2: sol.x_grid[12:14, 0]"]
+    named = "def f(model, x, X, k):\n    return model.state(x).phi_dot + X[:, -1] + x[k]\n"
+    assert crane_subscripts(named) == []
+
+
+#: Modules still indexing crane vectors by position while issue #19 is under way, with
+#: their counts: the check fails if one grows, and must be updated when one shrinks.
+_NOT_YET_NAMED: dict[str, int] = {}

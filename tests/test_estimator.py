@@ -9,9 +9,8 @@ import pytest
 from conftest import paper_problem
 from scipy.stats import chi2
 
-from cranectl.control.estimator import N_Z, Ekf, expm
+from cranectl.control.estimator import Ekf, expm
 from cranectl.control.loop import initial_std
-from cranectl.optimal.coordinates import rope_of
 from cranectl.problem import bind
 from cranectl.problem.mpc_schema import Estimator, Sensors
 from cranectl.simulation.plant import Plant
@@ -25,7 +24,7 @@ def _run(problem, K, estimator, x0_estimate, disturbance, seed=0):
     s = bind(problem)
     plant = Plant(s.model, s.p, TS, 4, disturbance, "cvodes", 1e-8, 1e-10)
     plant.reset(s.x0, s.f0)
-    ekf = Ekf(s.model, s.p, rope_of(problem), TS, Sensors(), estimator, s.X_init)
+    ekf = Ekf(s.model, s.p, s.model.coordinates(s.p), TS, Sensors(), estimator, s.X_init)
     est = ekf.initial(x0_estimate(s), np.zeros(3), initial_std(problem))
     noise, h = SensorNoise(Sensors(), TS, seed), measurement_function(s.model)
     nees, errors = [], []
@@ -64,7 +63,8 @@ def test_nees_within_chi2_bounds_on_a_long_run():
 
     nees, _ = _run(problem, K, est, lambda s: s.x0, dist)
     sample = nees[25::10]
-    lo, hi = chi2.ppf([0.005, 0.995], N_Z * sample.size) / sample.size
+    n_z = bind(problem).model.nx + 3  # the state and the disturbance
+    lo, hi = chi2.ppf([0.005, 0.995], n_z * sample.size) / sample.size
     assert lo <= sample.mean() <= hi, (sample.mean(), lo, hi)
 
 

@@ -91,3 +91,97 @@ def test_disturbed_dynamics_without_wind_are_the_model(paper):
     M0, rhs0 = (np.array(v) for v in model.mass_rhs(x, f, p))
     np.testing.assert_allclose(M, M0, rtol=1e-12)
     assert not np.allclose(rhs, rhs0)  # the wind is in it
+
+
+def test_compare_binds_once_and_another_crane_rebuilds_nothing(monkeypatch):
+    """Structure once, numbers per crane: ``compare`` binds its problem once, and
+    ``Optimizer.solve(other crane)`` states no OCP again (only ``P`` and the guess change)."""
+    from conftest import paper_problem
+
+    import cranectl.optimal.optimizer as optimizer_module
+    import cranectl.optimal.statement as statement_module
+    import cranectl.problem.setup as setup_module
+    from cranectl.studies.compare import compare
+
+    counts = {"bind": 0, "build": 0}
+
+    def counting(name, real):
+        def wrapped(*args, **kwargs):
+            counts[name] += 1
+            return real(*args, **kwargs)
+
+        return wrapped
+
+    monkeypatch.setattr(setup_module, "initial_state", counting("bind", setup_module.initial_state))
+    monkeypatch.setattr(
+        statement_module, "build_crane_ocp", counting("build", statement_module.build_crane_ocp)
+    )
+    monkeypatch.setattr(
+        optimizer_module, "build_crane_ocp", counting("build", optimizer_module.build_crane_ocp)
+    )
+    problem = paper_problem("optimal.collocation.intervals=30")
+    result = compare(problem)
+    assert counts == {"bind": 1, "build": 1}
+    opt = result.optimal
+    # The plan answers by name, in model coordinates: the references start where the
+    # problem's do, and the drum angle (not the OCP's rope stretch) is a few hundred rad.
+    setup = bind(problem)
+    np.testing.assert_allclose(opt.sample("f1")[0], setup.f0[0], atol=1e-6)
+    assert opt.sample("beta")[0] == pytest.approx(setup.model.state(setup.x0).beta, rel=1e-9)
+
+    from cranectl.optimal import Optimizer
+
+    optimizer = Optimizer(setup, verbose=False)
+    counts.update(bind=0, build=0)
+    heavier = optimizer.solve(paper_problem("optimal.collocation.intervals=30", "crane.m=2600"))
+    assert counts == {"bind": 1, "build": 0}  # the other crane is bound, nothing is stated
+    # It is the heavier crane that was solved: the rope torque at the drum scales with m.
+    ratio = (
+        heavier.metrics["peak_elastic_torque_hoist_Nm"]
+        / opt.metrics["peak_elastic_torque_hoist_Nm"]
+    )
+    assert ratio == pytest.approx(2600 / problem.crane.m, rel=0.05)
+
+
+def test_the_mpc_and_the_open_loop_share_one_statement(paper):
+    """The MPC's OCP is built from the open loop's pieces: at the same state, rates and crane
+    its dynamics (no wind) and path rows (slack 0) are the open loop's, row for row, with the
+    same bounds; only the open loop's peak-torque plateau rows and extra state differ."""
+    from cranectl.control.ocp import build_mpc_ocp
+    from cranectl.optimal import build_crane_ocp
+    from cranectl.problem.mpc_schema import Mpc
+
+    setup = bind(paper)
+    cocp = build_crane_ocp(setup)
+    numbers = cocp.numbers(setup)
+    mpc, _, grid = build_mpc_ocp(setup, Mpc(intervals=5), 10.0)
+    st = cocp.variables.states
+    shared = [n for n in st.names if n != "peak_elastic_torque"]
+    k = 7
+    Y = np.asarray(numbers.guess.x)[:, k]
+    Ydot = np.random.default_rng(3).standard_normal(Y.size) * cocp.ocp.x_scale / 10
+    w = np.array([0.4, -0.2])
+    P_mpc = grid.parameters(setup.p, numbers.X_init, np.zeros(3), np.zeros((4, 6)))
+    Y_mpc = np.append(st.take(Y, shared), 1.0)
+    Ydot_mpc = np.append(st.take(Ydot, shared), 1.0)
+    w_mpc = np.append(w, 0.0)
+    F = np.array(cocp.ocp.dynamics(Y, w, numbers.parameters)).ravel()
+    F_mpc = np.array(mpc.dynamics(Y_mpc, w_mpc, P_mpc)).ravel()
+    np.testing.assert_allclose(F_mpc[: len(shared)], st.take(F, shared), rtol=1e-12, atol=1e-12)
+    E = np.array(cocp.ocp.mass(Y, w, numbers.parameters))
+    E_mpc = np.array(mpc.mass(Y_mpc, w_mpc, P_mpc))
+    idx = st.indices(shared)
+    np.testing.assert_allclose(E_mpc[: len(shared), : len(shared)], E[np.ix_(idx, idx)])
+    g = np.array(cocp.ocp.path(Y, w, numbers.parameters, Ydot)).ravel()
+    g_mpc = np.array(mpc.path(Y_mpc, w_mpc, P_mpc, Ydot_mpc)).ravel()
+    names = cocp.row_names["path"]
+    keep = [i for i, n in enumerate(names) if "plateau" not in n]
+    n = len(keep)
+    assert len(g_mpc) == 2 * n  # each row softened from above and from below
+    np.testing.assert_allclose(g_mpc[:n], g[keep], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(g_mpc[n:], g[keep], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(np.asarray(mpc.path_ub)[:n], np.asarray(cocp.ocp.path_ub)[keep])
+    np.testing.assert_array_equal(np.asarray(mpc.path_lb)[n:], np.asarray(cocp.ocp.path_lb)[keep])
+    np.testing.assert_array_equal(
+        np.asarray(mpc.x_lb)[: len(shared)], np.asarray(cocp.ocp.x_lb)[idx]
+    )

@@ -72,13 +72,16 @@ def test_two_identical_crane_scenarios_reproduce_the_nominal_optimum():
     from conftest import paper_problem
 
     from cranectl.optimal import build_crane_ocp
+    from cranectl.problem import bind
     from cranectl.transcription import Guess
 
-    c = build_crane_ocp(paper_problem())
-    single = Transcription(c.ocp, c.method, verbose=False).solve(p=c.parameters, guess=c.guess)
+    setup = bind(paper_problem())
+    c = build_crane_ocp(setup)
+    n = c.numbers(setup)
+    single = Transcription(c.ocp, c.method, verbose=False).solve(p=n.parameters, guess=n.guess)
     both = Transcription(stack_scenarios([c.ocp, c.ocp]), c.method, verbose=False).solve(
-        p=np.concatenate([c.parameters, c.parameters]),
-        guess=Guess(x=np.vstack([c.guess.x, c.guess.x]), u=c.guess.u, T=c.guess.T),
+        p=np.concatenate([n.parameters, n.parameters]),
+        guess=Guess(x=np.vstack([n.guess.x, n.guess.x]), u=n.guess.u, T=n.guess.T),
     )
     assert single.success and both.success
     assert both.cost == pytest.approx(single.cost, rel=1e-6)

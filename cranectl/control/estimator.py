@@ -1,10 +1,11 @@
 r"""Extended Kalman filter on the controller's model: the full state and the disturbance.
 
-The filter's state is ``z = (y(x), d)``: the crane state in the OCP's rope-stretch
-coordinates (:mod:`cranectl.optimal.coordinates`; β ≈ n u/r is hundreds of radians while
+The filter's state is ``z = (y(x), d)``: the crane state in the model's OCP coordinates
+(rope stretch for the full model, :mod:`cranectl.model.coordinates`; β ≈ n u/r is hundreds
+of radians while
 the stretch that carries the load is centimetres, and a covariance in β and u would be
 singular to working precision) and the disturbance ``d = (F_r, F_t, M_d)`` of
-:mod:`cranectl.simulation.plant` as a random walk, for offset-free control. The converter
+:mod:`cranectl.model.wind` as a random walk, for offset-free control. The converter
 references ``f`` are the controller's own commands and are known.
 
 Continuous-discrete EKF with sample time ``T_s``:
@@ -30,14 +31,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model import PARAMETERS, CraneModel
-from ..model.wind import DISTURBANCES
-from ..optimal.coordinates import from_model, state_scale, to_model
+from ..model import CraneModel, Names
 from ..problem.mpc_schema import Estimator, Sensors
 from ..simulation.sensing import SENSOR_NAMES, measurement_function
 from ..simulation.simulator import call_with_arrays
 
-N_Z = 12 + len(DISTURBANCES)
 #: Pieces of a sample on which the transition matrix is the exponential of the Jacobian at
 #: the piece's midpoint (of the integrated flow): one piece linearised at the sample's start
 #: gave a NEES of 1.6 times its dimension on a start-up, four give 1.0-1.1; the flow's exact
@@ -66,7 +64,7 @@ def expm(A: np.ndarray) -> np.ndarray:
 
 @dataclass
 class EkfState:
-    """The estimate: ``z`` (rope-stretch coordinates and ``d``) and its covariance."""
+    """The estimate: ``z`` (OCP coordinates and ``d``, scaled) and its covariance."""
 
     z: np.ndarray
     P: np.ndarray
@@ -79,8 +77,8 @@ class Ekf:
     ----------
     model, p
         The controller's model and its (nominal) parameters.
-    rope
-        ``(n, r)`` of the rope-stretch coordinates.
+    coords
+        The model's OCP coordinates (:meth:`~cranectl.model.CraneModel.coordinates`).
     sample_time
         ``T_s`` [s].
     sensors
@@ -93,34 +91,51 @@ class Ekf:
         self,
         model: CraneModel,
         p: np.ndarray,
-        rope: tuple[float, float],
+        coords,
         sample_time: float,
         sensors: Sensors | None,
         settings: Estimator,
         X_typical: np.ndarray,
     ):
-        self.p, self.rope, self.Ts = np.asarray(p, float), rope, float(sample_time)
+        self.model, self.coords = model, coords
+        self.p, self.Ts = np.asarray(p, float), float(sample_time)
+        #: The layout of ``z``: the coordinates, then the disturbances.
+        self.names = Names(
+            (*coords.names.names, *model.disturbance_names), coords.names.groups, "EKF state"
+        )
         default = np.array([getattr(Sensors(), n).noise for n in SENSOR_NAMES])
         std = np.array([getattr(sensors, n).noise for n in SENSOR_NAMES]) if sensors else default
         self.R = np.diag(np.maximum(std, 0.01 * default) ** 2)
-        self.scale = np.concatenate([state_scale(X_typical, rope)[:12], D_SCALE])
-        q = np.zeros(N_Z)
-        q[6:12] = settings.acceleration
-        q[12:] = [settings.wind_force, settings.wind_force, settings.column_torque]
+        x_typical, _ = model.split(X_typical)
+        self.scale = np.concatenate([coords.scale(x_typical), D_SCALE])
+        q = self.names.pack(
+            qd=settings.acceleration,
+            F_r=settings.wind_force,
+            F_t=settings.wind_force,
+            M_d=settings.column_torque,
+        )
         self.Qd = np.diag((q / self.scale) ** 2 * self.Ts + 1e-14)
         self._build(model)
 
+    @property
+    def nz(self) -> int:
+        """Size of ``z``."""
+        return len(self.names)
+
+    def _split(self, z):
+        """``(y, d)``: the coordinates and the disturbance of ``z`` (numeric or symbolic)."""
+        own = self.coords.names.names
+        return self.names.take(z, own), self.names.take(z, self.model.disturbance_names)
+
     def _build(self, model: CraneModel) -> None:
-        f_d = model.f_disturbed
         h = measurement_function(model)
-        z, f, w = ca.SX.sym("z", N_Z), ca.SX.sym("f", 2), ca.SX.sym("w", 2)
-        p = ca.SX.sym("p", len(PARAMETERS))
+        z, f = ca.SX.sym("z", self.nz), ca.SX.sym("f", model.nu)
+        w, p = ca.SX.sym("w", model.nu), ca.SX.sym("p", model.n_p)
         S = ca.DM(self.scale)
-        zs = z * S  # physical z from the scaled one
-        x = to_model(ca.vertcat(zs[:12], f), self.rope)[:12]
-        xdot = f_d(x, f, p, zs[12:])
-        ydot = from_model_sx(xdot, self.rope)
-        zdot = ca.vertcat(ydot, ca.SX.zeros(len(DISTURBANCES))) / S
+        y_z, d = self._split(z * S)  # physical z from the scaled one
+        x = self.coords.to_model(y_z)
+        ydot = self.coords.from_model(model.f_disturbed(x, f, p, d))
+        zdot = ca.vertcat(ydot, ca.SX.zeros(model.nd)) / S
         self._A = ca.Function("A", [z, f, p], [ca.jacobian(zdot, z)])
         y = h(x, f, p)
         self._h = ca.Function("h", [z, f, p], [y, ca.jacobian(y, z)])
@@ -130,16 +145,15 @@ class Ekf:
         grid = [self.Ts * (k + 1) / _PIECES for k in range(_PIECES)]
         self._flow = ca.integrator("ekf_flow", "cvodes", dae, 0.0, grid, opts)
 
-    def initial(self, X0: np.ndarray, d0: np.ndarray, std: np.ndarray) -> EkfState:
-        """An estimate at model state ``X0`` (12 or 14), disturbance ``d0``, std per ``z``."""
-        Y = from_model(np.concatenate([X0[:12], np.zeros(2)]), self.rope)[:12]
-        z = np.concatenate([Y, d0]) / self.scale
+    def initial(self, x0: np.ndarray, d0: np.ndarray, std: np.ndarray) -> EkfState:
+        """An estimate at model state ``x0``, disturbance ``d0``, std per ``z``."""
+        z = np.concatenate([self.coords.from_model(x0), d0]) / self.scale
         return EkfState(z, np.diag((np.asarray(std) / self.scale) ** 2))
 
     def model_state(self, est: EkfState) -> tuple[np.ndarray, np.ndarray]:
         """``(x (12), d (3))`` of an estimate, in model coordinates and physical units."""
-        zs = est.z * self.scale
-        return to_model(np.concatenate([zs[:12], np.zeros(2)]), self.rope)[:12], zs[12:]
+        y, d = self._split(est.z * self.scale)
+        return self.coords.to_model(y), d
 
     def update(self, est: EkfState, y: np.ndarray, f: np.ndarray) -> EkfState:
         """Correct the estimate with the measurement ``y`` (7,) at references ``f``."""
@@ -148,7 +162,7 @@ class Ekf:
         S = H @ est.P @ H.T + self.R
         K = np.linalg.solve(S, H @ est.P).T
         z = est.z + K @ (np.asarray(y, float) - y_hat)
-        IKH = np.eye(N_Z) - K @ H
+        IKH = np.eye(self.nz) - K @ H
         P = IKH @ est.P @ IKH.T + K @ self.R @ K.T
         return EkfState(z, 0.5 * (P + P.T))
 
@@ -158,24 +172,16 @@ class Ekf:
         args = {"x0": np.concatenate([est.z, f]), "p": self.p, "u": u}
         (xf,) = call_with_arrays(self._flow, args, ["xf"])
         nodes = np.hstack([args["x0"][:, None], xf])
-        F = np.eye(N_Z)
+        F = np.eye(self.nz)
         for k in range(_PIECES):
             mid = 0.5 * (nodes[:, k] + nodes[:, k + 1])
-            A = np.array(self._A(mid[:N_Z], mid[N_Z:], self.p))
+            A = np.array(self._A(mid[: self.nz], mid[self.nz :], self.p))
             F = expm(A * (self.Ts / _PIECES)) @ F
         P = F @ est.P @ F.T + self.Qd
-        return EkfState(xf[:N_Z, -1], 0.5 * (P + P.T))
+        return EkfState(xf[: self.nz, -1], 0.5 * (P + P.T))
 
     def nees(self, est: EkfState, x_true: np.ndarray, d_true: np.ndarray) -> float:
         """Normalised estimation error squared, ``eᵀ P⁻¹ e``, against the truth."""
-        z_true = self.initial(x_true, d_true, np.ones(N_Z)).z
+        z_true = self.initial(x_true, d_true, np.ones(self.nz)).z
         e = z_true - est.z
         return float(e @ np.linalg.solve(est.P, e))
-
-
-def from_model_sx(xdot, rope: tuple[float, float]):
-    """Rates of the rope-stretch coordinates from the model's ``ẋ`` (12, symbolic)."""
-    n, r = rope
-    return ca.vertcat(
-        xdot[0], n * xdot[5] - r * xdot[1], xdot[2:7], n * xdot[11] - r * xdot[7], xdot[8:]
-    )

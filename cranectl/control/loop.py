@@ -16,8 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..optimal.coordinates import rope_of
-from ..problem import Problem, bind
+from ..problem import Problem, Setup, bind
 from ..problem.mpc_schema import Estimator
 from ..simulation.plant import Plant, plant_problem, wind_disturbance
 from ..simulation.sensing import SensorNoise, measurement_function
@@ -61,9 +60,12 @@ class ClosedLoop:
     preparation_s: np.ndarray | None = None
 
 
-def make_plant(problem: Problem, substeps: int) -> tuple[Plant, np.ndarray]:
-    """The true plant of ``problem`` and its initial state (its own equilibrium)."""
-    true = bind(plant_problem(problem))
+def make_plant(
+    problem: Problem, substeps: int, true: Setup | None = None
+) -> tuple[Plant, np.ndarray]:
+    """The true plant of ``problem`` and its initial state (its own equilibrium); ``true``:
+    the plant's crane bound already (``bind(plant_problem(problem))``)."""
+    true = true or bind(plant_problem(problem))
     s, wind = problem.simulation, problem.plant.wind if problem.plant else None
     plant = Plant(
         true.model, true.p, problem.mpc.sample_time, substeps, wind_disturbance(wind),
@@ -84,30 +86,34 @@ def initial_std(problem: Problem) -> np.ndarray:
 
 
 def run_closed_loop(
-    problem: Problem,
+    problem: Problem | Setup,
     reference: Reference,
     *,
     realtime: bool = True,
     fail_steps: frozenset[int] = frozenset(),
     x0_estimate: np.ndarray | None = None,
+    true: Setup | None = None,
 ) -> ClosedLoop:
     """Run the closed loop of the problem's ``mpc:`` section against its ``plant:``.
 
     ``realtime``: a step slower than the sample time applies the previous plan (as the
     real crane would have to); off, overruns are only recorded, so a run is reproducible
     on any machine. ``x0_estimate``: the estimator's initial state (default the model's).
+    ``problem`` may be bound already, and ``true`` the plant's crane (see :func:`make_plant`).
     """
     # Long: the loop of the module docstring, with its records, reads best in one piece.
+    ctrl = problem if isinstance(problem, Setup) else bind(problem)
+    problem = ctrl.problem
     settings = problem.mpc
-    ctrl = bind(problem)
     Ts = settings.sample_time
     K = int(round(settings.t_end / Ts))
-    plant, x_true0 = make_plant(problem, int(settings.substeps))
+    plant, x_true0 = make_plant(problem, int(settings.substeps), true)
     plant.reset(x_true0, ctrl.f0)
     sensors = problem.plant.sensors if problem.plant else None
     noise = SensorNoise(sensors, Ts, int(problem.plant.seed) if problem.plant else 0)
     h = measurement_function(plant.model)
-    ekf = Ekf(ctrl.model, ctrl.p, rope_of(problem), Ts, sensors, settings.estimator, ctrl.X_init)
+    coords = ctrl.model.coordinates(ctrl.p)
+    ekf = Ekf(ctrl.model, ctrl.p, coords, Ts, sensors, settings.estimator, ctrl.X_init)
     x_hat0 = ctrl.x0 if x0_estimate is None else x0_estimate
     est = ekf.initial(x_hat0, np.zeros(3), initial_std(problem))
     mpc = MpcController(ctrl, settings, reference, horizon_of(problem, settings), fail_steps)
@@ -117,7 +123,7 @@ def run_closed_loop(
     for k in range(K):
         t = k * Ts
         X = plant.state
-        y = noise(np.array(h(X[:12], X[12:], plant.p)).ravel())
+        y = noise(np.array(h(*plant.model.split(X), plant.p)).ravel())
         start = time.perf_counter()
         est = ekf.update(est, y, f)
         x_hat, d_hat = ekf.model_state(est)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..optimal import CRANE_WARM_START
-from ..optimal.coordinates import rope_of
+from ..optimal.blocks import RATES
 from ..problem import Setup
 from ..problem.mpc_schema import Mpc
 from ..transcription import OCPResult, Transcription
@@ -76,7 +76,7 @@ class MpcController:
         threads: int = 1,
     ):
         self.setup, self.settings, self.reference = setup, settings, reference
-        ocp, method, self.layout = build_mpc_ocp(
+        ocp, method, self.grid = build_mpc_ocp(
             setup, settings, horizon, reference.track_frequencies
         )
         options = {"max_iter": int(settings.max_iter), "tol": 1e-6, "acceptable_tol": 1e-4}
@@ -92,24 +92,25 @@ class MpcController:
         self.fail_steps = fail_steps
         self.plan: _Plan | None = None
         self._warm: _Plan | None = None
-        self._offsets = np.linspace(0.0, self.layout.horizon, self.layout.N + 1)
+        self._offsets = np.linspace(0.0, self.grid.horizon, self.grid.N + 1)
         self._k = 0
+        self._rates = slice(0, len(RATES))  # the controls are (f1_dot, f2_dot, slack)
 
     def parameters(self, t: float, X: np.ndarray, d: np.ndarray) -> np.ndarray:
         """The OCP's ``P`` for the state ``X = (x, f)`` and disturbance ``d`` at time ``t``."""
         knots = self.reference.knots(t, self._offsets)
-        return self.layout.pack(self.setup.p, X, d, knots)
+        return self.grid.parameters(self.setup.p, X, d, knots)
 
     def solve(self, t: float, X: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, StepRecord]:
         """The reference rates [Hz/s] to apply from ``t`` on, and the step's record."""
         P = self.parameters(t, X, d)
         if self._warm is None:
-            guess = initial_guess(self.layout, X, rope_of(self.setup.problem))
+            guess = initial_guess(self.grid, X, self.setup.model.coordinates(self.setup.p))
             sol = self.transcription.solve(P, guess=guess)
         else:
-            shifts = int(math.floor((t - self._warm.t0) / self.layout.h + 1e-9))
+            shifts = int(math.floor((t - self._warm.t0) / self.grid.h + 1e-9))
             warm = self._warm.result
-            for _ in range(min(shifts, self.layout.N)):
+            for _ in range(min(shifts, self.grid.N)):
                 warm = _with_w(warm, shift_intervals(self.transcription.layout, warm.w))
             sol = self.transcription.solve(P, warm_start=warm)
         ok = sol.success and self._k not in self.fail_steps
@@ -127,10 +128,10 @@ class MpcController:
         """The current plan's reference rates at time ``t`` (held references past its end)."""
         if self.plan is None:
             return np.zeros(2)
-        k = int(math.floor((t - self.plan.t0) / self.layout.h + 1e-9))
-        if k >= self.layout.N:
+        k = int(math.floor((t - self.plan.t0) / self.grid.h + 1e-9))
+        if k >= self.grid.N:
             return np.zeros(2)
-        return np.asarray(self.plan.result.u)[:2, k].copy()
+        return np.asarray(self.plan.result.u)[self._rates, k].copy()
 
     def reject(self, t: float, previous: _Plan | None) -> np.ndarray:
         """Discard this step's plan (it came too late), keep ``previous``, return its rate."""

@@ -61,9 +61,11 @@ def optimal_reference(tr: Trajectory) -> Reference:
     return Reference(tr.t, np.vstack([tr["phi_dot"], tr["u_dot"], tr["f1"], tr["f2"]]), sway=sway)
 
 
-def hold_reference(X0: np.ndarray) -> Reference:
+def hold_reference(model, X0: np.ndarray) -> Reference:
     """Keep the initial motion: its speeds and converter references ``X0 = (x, f)``."""
-    values = np.array([[X0[8]], [X0[11]], [X0[12]], [X0[13]]])
+    x, f = model.split(X0)
+    s = model.state(x)
+    values = np.array([[s.phi_dot], [s.u_dot], *([fi] for fi in f)])
     # Only the speeds are held: tracking f₀ too would fight the disturbance estimate (a
     # constant wind needs other references for the same speed) and leave a speed offset.
     return Reference(np.zeros(1), values, preview=False, track_frequencies=False)

@@ -17,8 +17,10 @@ from __future__ import annotations
 import functools
 
 import casadi as ca
+import numpy as np
 
 from . import drives, energies, wind
+from .coordinates import StretchCoordinates
 from .lagrange import mass_matrix_form
 from .options import ModelOptions
 from .protocol import NamedLayout
@@ -75,6 +77,10 @@ class CraneModel(NamedLayout):
         ``(x[12], f_supply[2], p, d[3]) -> (M[6x6], rhs[6] + Q_w)``.
     sway : casadi.Function
         ``(x[12], p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``, the cheap sway signals for the optimiser.
+    slip_ratios : casadi.Function
+        ``(x[12], f_supply[2], p) -> Δω/Δω_cr`` per motor (``|·| < 1``: stable Kloss branch).
+    elastic_torques : casadi.Function
+        ``(x[12], p) -> (M_el1, M_el2)``: ``C₁(φ − α)`` and ``C₂ r (n u − β r)`` [N m].
     energy, rayleigh, input_power : casadi.Function
         ``T + P``; ``R``; ``Q·q̇`` (power of drive torques and resistance).
     """
@@ -117,6 +123,7 @@ class CraneModel(NamedLayout):
         self.f = ca.Function(
             "f", [x, fs, p], [self.f_torque(x, torques, p)], ["x", "f_supply", "p"], ["xdot"]
         )
+        self._drive_signals(x, fs, p, d1, d2, ps)
         self.mass_matrix = ca.Function("mass_matrix", [q, p], [eom.M], ["q", "p"], ["M"])
         # M q̈ = rhs with the drives closed, for optimisers that keep M q̈ = rhs as an implicit
         # equation instead of differentiating the symbolic M⁻¹ rhs of f twice.
@@ -146,6 +153,26 @@ class CraneModel(NamedLayout):
             ["x", "tau", "p"],
             ["y"],
         )
+
+    def _drive_signals(self, x, fs, p, d1, d2, ps) -> None:
+        """``slip_ratios`` and ``elastic_torques`` (see the class docstring)."""
+        s = self.states.view(x)
+        slip = ca.vertcat(
+            drives.slip_ratio(fs[0], s.alpha_dot, d1), drives.slip_ratio(fs[1], s.beta_dot, d2)
+        )
+        self.slip_ratios = ca.Function(
+            "slip_ratios", [x, fs, p], [slip], ["x", "f_supply", "p"], ["slip"]
+        )
+        M_el = ca.vertcat(
+            ps["C1"] * (s.phi - s.alpha), ps["C2"] * ps["r"] * (ps["n"] * s.u - s.beta * ps["r"])
+        )
+        self.elastic_torques = ca.Function("elastic_torques", [x, p], [M_el], ["x", "p"], ["M_el"])
+
+    def coordinates(self, p) -> StretchCoordinates:
+        """The coordinates an OCP works in for a crane with numeric parameters ``p``: rope
+        stretch instead of the drum angle (:mod:`.coordinates`)."""
+        pv = self.params(np.asarray(p, dtype=float))
+        return StretchCoordinates(self, float(pv.n), float(pv.r))
 
     def _disturbed(self, x, fs, p, ps, M, rhs) -> None:
         """``f_disturbed`` and ``mass_rhs_disturbed`` (see the class docstring)."""

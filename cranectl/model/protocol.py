@@ -156,6 +156,9 @@ class NamedLayout:
     disturbance_names: tuple[str, ...]
     output_names: tuple[str, ...]
     state_groups: Mapping[str, tuple[str, ...]] = {}
+    #: Outputs of ``sway`` and ``drive_torques``, in order.
+    sway_names: tuple[str, ...] = ("nu_r", "nu_t", "nu_r_dot", "nu_t_dot")
+    torque_names: tuple[str, ...] = ("M1", "M2")
 
     @property
     def states(self) -> Names:
@@ -187,6 +190,18 @@ class NamedLayout:
     n_p = property(lambda self: len(self.parameter_names), doc="Number of model parameters.")
     nd = property(lambda self: len(self.disturbance_names), doc="Number of disturbances.")
 
+    @property
+    def state_and_inputs(self) -> Names:
+        """The layout of ``(x, f)``: the state followed by the inputs (a plant's or an
+        estimator's state with the converter references)."""
+        names = (*self.state_names, *self.input_names)
+        return _names(type(self), "state or input", names, self.state_groups)
+
+    def split(self, X):
+        """``(x, f)`` of a stacked ``(x, f, ...)`` vector or trajectory (first axis/rows)."""
+        layout = self.state_and_inputs
+        return layout.take(X, self.state_names), layout.take(X, self.input_names)
+
     def index(self, name: str) -> int:
         """Position of a state ``name`` in ``x``."""
         return self.states.index(name)
@@ -215,6 +230,18 @@ class NamedLayout:
         """Named view of the :attr:`outputs` signal vector."""
         return self.signals.view(y)
 
+    def sway_signals(self, x, p, f_s=None) -> dict:
+        """``sway`` by name (:attr:`sway_names`), symbolic or numeric. A model whose sway
+        rates need the inputs (a control model with algebraic drive speeds) has
+        ``sway(x, f_s, p)``; the full model's is ``sway(x, p)``."""
+        y = self.sway(x, p) if self.sway.n_in() == 2 else self.sway(x, f_s, p)
+        return dict(zip(self.sway_names, ca.vertsplit(y), strict=True))
+
+    def torques(self, x, f_s, p) -> dict:
+        """``drive_torques(x, f_s, p)`` by name (:attr:`torque_names`)."""
+        y = self.drive_torques(x, f_s, p)
+        return dict(zip(self.torque_names, ca.vertsplit(y), strict=True))
+
     def pack_state(self, values: Mapping[str, float] | None = None, **named) -> np.ndarray:
         """A numeric state from entries by name (zeros for the others)."""
         return self.states.pack(values, **named)
@@ -239,9 +266,15 @@ class CraneModelProtocol(Protocol):
     - ``f(x, f_s, p) -> ẋ``;
     - ``f_disturbed(x, f_s, p, d) -> ẋ`` with wind by virtual work (:mod:`.wind`);
     - ``mass_rhs(x, f_s, p) -> (E, F)`` and ``mass_rhs_disturbed(x, f_s, p, d)``: the
-      implicit form (the full model: the 6×6 ``M q̈ = rhs``);
+      implicit form, either the mechanical ``M q̈ = rhs`` (the full model, with state groups
+      ``q`` and ``qd``) or full-state ``E ẋ = F`` (``E`` is ``nx × nx``);
     - ``drive_torques(x, f_s, p) -> τ[2]`` at the mechanism axes;
-    - ``sway(x, p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``;
+    - ``sway(x, p)`` or ``sway(x, f_s, p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``
+      (:meth:`NamedLayout.sway_signals` calls either);
+    - ``slip_ratios(x, f_s, p)`` (stable Kloss branch rows) and ``elastic_torques(x, p)``
+      (``M_el1`` first), what the OCP's path rows read;
+    - ``coordinates(p)``: the coordinates an OCP works in (names, ``to_model``,
+      ``from_model``, ``jacobian``, ``scale``, ``defect_scale``);
     - ``outputs(x, τ, p) -> y`` (``output_names``); ``energy(x, p) -> T + P``.
     """
 

@@ -1,5 +1,7 @@
-"""The crane's optimal control problem: coordinates, named parameters, statement, guess,
-and the :class:`Optimizer` that solves it and re-simulates its commands.
+"""The crane's optimal control problem: the blocks it shares with the MPC, named
+parameters, statement, guess, and the :class:`Optimizer` that solves it and re-simulates
+its commands. Structure (:class:`CraneOCP`) is built once; a crane's numbers
+(:class:`CraneNumbers`) change without a rebuild.
 
 Layer rule: may import :mod:`cranectl.transcription`, :mod:`cranectl.analysis` and below.
 """
@@ -14,10 +16,11 @@ from .optimizer import (
     optimize,
     resimulate,
 )
-from .statement import CraneOCP, build_crane_ocp, hold_duration
+from .statement import CraneNumbers, CraneOCP, build_crane_ocp, hold_duration
 
 __all__ = [
     "CRANE_WARM_START",
+    "CraneNumbers",
     "CraneOCP",
     "OptimalResult",
     "Optimizer",

@@ -28,13 +28,13 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..model.control import ControlModel, build_control_model
-from ..problem import Problem, bind
-from ..transcription import OCP, Collocation, ControlRate, Guess
+from ..problem import Problem, Setup, bind
+from ..transcription import OCP, Collocation, ControlRate, Guess, OCPResult
 from . import parameters
-from .coordinates import rope_of, to_model
 from .guess import ramp_guess
-from .statement import _FDOT_0, _NU_DOT_0, _OMEGA_0, _TORQUE_0, CraneOCP, numeric_parameters
-from .terminal import settings
+from .parameters import Fields, open_loop_fields
+from .statement import _FDOT_0, _NU_DOT_0, _OMEGA_0, _TORQUE_0, CraneNumbers, numeric_parameters
+from .terminal import END_POSITIONS, settings
 
 PATH_ROWS = (
     "slip speed / critical slip speed, slewing motor (stable Kloss branch)",
@@ -58,12 +58,43 @@ TERMINAL_ROWS = (
 _NX = 8  # control-model state
 
 
-@dataclass(frozen=True)
-class ControlCraneOCP(CraneOCP):
-    """A :class:`~.statement.CraneOCP` on the control model (states ``(x, f, M̂)``)."""
+@dataclass(frozen=True, eq=False)
+class ControlCraneOCP:
+    """The crane OCP on the control model (states ``(x, f, M̂)``), with the interface of
+    :class:`~.statement.CraneOCP` the optimiser reads (``numbers``, ``plan``, ``row_name``).
 
-    model: ControlModel | None = None
+    It still carries the numbers of the crane it was built for (``parameters``, ``X_init``,
+    ``guess``); :meth:`numbers` gives another crane's without a rebuild.
+    """
+
+    ocp: OCP
+    parameters: np.ndarray
+    X_init: np.ndarray
+    guess: Guess
+    settings: object
+    method: Collocation
+    row_names: dict[str, tuple[str, ...]]
+    model: ControlModel
+    fields: Fields
     ocp_model = "control"
+
+    def numbers(self, setup: Setup) -> CraneNumbers:
+        """``P``, the initial state and the guess of the crane ``setup`` binds."""
+        P = numeric_parameters(setup, self.fields)
+        return CraneNumbers(P, setup.X_init, _guess(self.model, setup, self.method.N))
+
+    def plan(self, sol: OCPResult) -> dict[str, np.ndarray]:
+        """The OCP's states on its grid by name (control-model states, references, peak)."""
+        return dict(zip(self.state_names, np.asarray(sol.x_grid), strict=True))
+
+    def sample(self, sol: OCPResult, name: str) -> np.ndarray:
+        """One OCP state of a solution on its grid by name."""
+        return self.plan(sol)[name]
+
+    def row_name(self, group: str, index: int) -> str:
+        """What constraint row ``index`` of ``group`` constrains (for messages)."""
+        names = self.row_names.get(group, ())
+        return names[index] if 0 <= index < len(names) else f"{group}[{index}]"
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -105,13 +136,13 @@ def build_control_ocp(problem: Problem) -> ControlCraneOCP:
         "F", [X, w, Ps], [ca.vertcat(model.f(x, f, p), w, 0)], ["X", "w", "P"], ["Xdot"]
     )
     y = model.output(model.outputs(x, f, p))
-    sway = model.sway(x, f, p)
+    sway = model.sway_signals(x, p, f)
     lim, wt = opt.limits, opt.weights
     tau_rate = ca.jtimes(model.drive_torques(x, f, p)[0], X[: _NX + 2], Xdot[: _NX + 2])
     rows = [
         ca.vertcat(y.slip1, y.slip2),
         tau_rate / lim.torque_rate_slew,
-        (sway[0] ** 2 + sway[1] ** 2) / lim.sway**2,
+        (sway["nu_r"] ** 2 + sway["nu_t"] ** 2) / lim.sway**2,
         (y.M_el1 - peak) / _TORQUE_0,
         (-y.M_el1 - peak) / _TORQUE_0,
     ]
@@ -121,7 +152,7 @@ def build_control_ocp(problem: Problem) -> ControlCraneOCP:
         rows.append(y.M_el1 / lim.elastic_torque_slew)
         lb, ub = [*lb, -1.0], [*ub, 1.0]
     stage = (
-        wt.sway_rate * (sway[2] ** 2 + sway[3] ** 2) / _NU_DOT_0**2
+        wt.sway_rate * (sway["nu_r_dot"] ** 2 + sway["nu_t_dot"] ** 2) / _NU_DOT_0**2
         + wt.elastic * ((y.alpha_dot - y.phi_dot) / _OMEGA_0) ** 2
         + wt.torque * ((y.M_el1 - parameters.get(Ps, "M_ref")) / _TORQUE_0) ** 2
         + wt.smoothness * ca.sumsqr(w) / _FDOT_0**2
@@ -169,9 +200,8 @@ def build_control_ocp(problem: Problem) -> ControlCraneOCP:
         "u_bound": ("slewing reference rate f1_dot [Hz/s]", "hoist reference rate f2_dot [Hz/s]"),
     }
     guess = _guess(model, setup, method.N)
-    return ControlCraneOCP(
-        statement, P, setup.X_init, guess, opt, method, rope_of(problem), row_names, model
-    )
+    fields = open_loop_fields(setup.model)
+    return ControlCraneOCP(statement, P, setup.X_init, guess, opt, method, row_names, model, fields)
 
 
 def _terminal(opt, model: ControlModel, X, w, Ps, Xdot) -> tuple[ca.Function, tuple]:
@@ -181,15 +211,18 @@ def _terminal(opt, model: ControlModel, X, w, Ps, Xdot) -> tuple[ca.Function, tu
     s = model.state(x)
     pos_a, slope, qd_end, f_end, u_a = (parameters.get(Ps, n) for n in parameters.END_FIELDS)
     # end_pos/end_slope hold (α − φ, rope stretch, ψ − φ, x); end_qd the six full rates.
+    pos_a, slope = END_POSITIONS.view(pos_a), END_POSITIONS.view(slope)
+    qd_end = dict(zip(("alpha_dot", "beta_dot", "phi_dot", "psi_dot", "x_dot", "u_dot"),
+                      ca.vertsplit(qd_end), strict=True))  # fmt: skip
     du = s.u - u_a
     lowering = model.output(model.outputs(x, f, parameters.get(Ps, "p"))).u_dot
     rows = ca.vertcat(
-        (s.alpha - s.phi - (pos_a[0] + slope[0] * du)) / 1e-3,
-        (s.psi - s.phi - (pos_a[2] + slope[2] * du)) / 1e-3,
-        (s.x - (pos_a[3] + slope[3] * du)) / 1e-2,
-        (s.phi_dot - qd_end[2]) / 0.01,
-        (s.psi_dot - qd_end[3]) / 0.01,
-        (s.x_dot - slope[3] * lowering) / 0.01,  # the steady radius grows with u
+        (s.alpha - s.phi - (pos_a.spring_deflection + slope.spring_deflection * du)) / 1e-3,
+        (s.psi - s.phi - (pos_a.load_lag + slope.load_lag * du)) / 1e-3,
+        (s.x - (pos_a.load_radius + slope.load_radius * du)) / 1e-2,
+        (s.phi_dot - qd_end["phi_dot"]) / 0.01,
+        (s.psi_dot - qd_end["psi_dot"]) / 0.01,
+        (s.x_dot - slope.load_radius * lowering) / 0.01,  # the steady radius grows with u
         f - f_end,
     )
     names = list(TERMINAL_ROWS)
@@ -214,10 +247,12 @@ def _state_scale(model: ControlModel, setup) -> np.ndarray:
 
 def _guess(model: ControlModel, setup, N: int) -> Guess:
     """The full model's ramp guess, mapped to the control model's states."""
-    full = ramp_guess(setup, N)
-    Xf = to_model(np.asarray(full.x), rope_of(setup.problem))
-    xc = np.array(model.from_full.map(N + 1)(Xf[:12], setup.p))
-    return Guess(x=np.vstack([xc, Xf[12:15]]), u=full.u, T=full.T)
+    coords = setup.model.coordinates(setup.p)
+    full = ramp_guess(setup, N, coords)
+    Xf = coords.to_model(np.asarray(full.x))
+    n_full = setup.model.nx
+    xc = np.array(model.from_full.map(N + 1)(Xf[:n_full], setup.p))
+    return Guess(x=np.vstack([xc, Xf[n_full:]]), u=full.u, T=full.T)
 
 
 def largest_eigenvalue(cocp: ControlCraneOCP) -> float:

@@ -18,15 +18,14 @@ import numpy as np
 
 from ..compiled import CompileError
 from ..errors import OCPError, ProblemError
-from ..problem import Problem
+from ..problem import Problem, Setup, bind
 from ..simulation.trajectory import breakpoint_csv
 from ..transcription import MultipleShooting, OCPResult, Transcription
 from ..transcription.shooting import RK4_REAL_LIMIT, rk4_step_ratio
-from . import parameters
 from .control_statement import build_control_ocp, largest_eigenvalue
 from .polish import polished
 from .resimulation import OptimalResult, resimulate, resimulated
-from .statement import CraneOCP, build_crane_ocp
+from .statement import CraneNumbers, CraneOCP, build_crane_ocp
 from .terminal import settings
 
 __all__ = [
@@ -57,7 +56,8 @@ class Optimizer:
     Parameters
     ----------
     problem
-        A problem with an ``optimal:`` section.
+        A problem with an ``optimal:`` section, or its :class:`~cranectl.problem.Setup`
+        (bound once by the caller).
     verbose
         Show IPOPT's progress (iteration, objective, infeasibility).
     threads
@@ -79,14 +79,16 @@ class Optimizer:
 
     def __init__(
         self,
-        problem: Problem,
+        problem: Problem | Setup,
         verbose: bool = True,
         threads: int | None = None,
         compile: bool = False,
     ):
         start = time.perf_counter()
-        self.problem, self.compile = problem, compile
-        self.crane_ocp: CraneOCP = state_ocp(problem)
+        self.setup = problem if isinstance(problem, Setup) else bind(problem)
+        self.problem, self.compile = self.setup.problem, compile
+        self.crane_ocp: CraneOCP = state_ocp(self.setup)
+        self.numbers: CraneNumbers = self.crane_ocp.numbers(self.setup)
         opt = self.crane_ocp.settings
         ipopt = opt.solver == "ipopt"
         options = {"max_iter": 1000, "tol": 1e-8, **_model_defaults(self.crane_ocp, compile)}
@@ -95,7 +97,7 @@ class Optimizer:
         method = self.crane_ocp.method
         if opt.transcription == "multiple_shooting":
             method = MultipleShooting(N=method.N, substeps=_substeps(self.crane_ocp))
-            _check_rk4_steps(self.crane_ocp, method, opt.final_time)
+            _check_rk4_steps(self.crane_ocp, self.numbers, method, opt.final_time)
         try:
             self.transcription = Transcription(
                 self.crane_ocp.ocp,
@@ -117,30 +119,31 @@ class Optimizer:
         """Solve (for ``problem``'s parameters, default the one built for) and re-simulate.
 
         A different ``problem`` must have the same structure (model options, OCP settings);
-        only its numbers enter, as NLP parameters.
+        only its numbers enter, as NLP parameters: nothing is rebuilt.
 
         Raises
         ------
         OCPError
             If IPOPT fails; the message lists the violated constraints and by how much.
         """
-        problem = problem or self.problem
-        cocp = self.crane_ocp if problem is self.problem else state_ocp(problem)
+        other = problem is not None and problem is not self.problem
+        setup = bind(problem) if other else self.setup
+        numbers = self.crane_ocp.numbers(setup) if other else self.numbers
+        cocp = self.crane_ocp
         if isinstance(warm_start, WarmStart):
             warm_start.check(self.transcription)
-        sol = self.transcription.solve(
-            p=cocp.parameters, guess=None if warm_start else cocp.guess, warm_start=warm_start
-        )
+        guess = None if warm_start else numbers.guess
+        sol = self.transcription.solve(p=numbers.parameters, guess=guess, warm_start=warm_start)
         if not sol.success:
             raise OCPError(_failure_message(cocp, sol))
         result = resimulated(
-            problem, cocp, sol, self.build_time_s,
+            setup, cocp, sol, self.build_time_s,
             solver=self.transcription.backend.name,
             transcription=self.transcription.method.name,
             model=cocp.ocp_model,
         )  # fmt: skip
         if cocp.ocp_model == "control":
-            return polished(problem, result, self.compile)
+            return polished(setup.problem, result, self.compile)
         return result
 
     def rti_step(
@@ -154,20 +157,20 @@ class Optimizer:
         the iterate (:attr:`OCPResult.violations`); see
         :meth:`cranectl.transcription.Transcription.rti_step`.
         """
-        P = np.array(self.crane_ocp.parameters, dtype=float)
+        P = self.numbers.parameters
         if state is not None:
-            P[parameters._SLICES["X_init"]] = np.asarray(state, dtype=float).ravel()
+            P = self.crane_ocp.fields.replaced(P, X_init=state)
         try:
             return self.transcription.rti_step(P, previous, shift=shift)
         except ValueError as exc:
             raise ProblemError("optimal.solver", str(exc)) from None
 
 
-def state_ocp(problem: Problem) -> CraneOCP:
+def state_ocp(setup: Setup) -> CraneOCP:
     """The problem's OCP on the model ``optimal.model`` names (full or control)."""
-    if settings(problem).model == "control":
-        return build_control_ocp(problem)
-    return build_crane_ocp(problem)
+    if settings(setup.problem).model == "control":
+        return build_control_ocp(setup.problem)
+    return build_crane_ocp(setup)
 
 
 def _model_defaults(cocp: CraneOCP, compile: bool) -> dict:
@@ -202,14 +205,16 @@ def _substeps(cocp: CraneOCP) -> int:
     return max(1, int(math.ceil(h * largest_eigenvalue(cocp) / (0.5 * RK4_REAL_LIMIT))))
 
 
-def _check_rk4_steps(cocp: CraneOCP, method: MultipleShooting, T: float) -> None:
+def _check_rk4_steps(
+    cocp: CraneOCP, numbers: CraneNumbers, method: MultipleShooting, T: float
+) -> None:
     """Refuse RK4 substeps beyond the stability limit of the stiffest mode at the start.
 
     The paper's crane has a decaying mode of |λ| ≈ 1214 1/s (rope-stretch coordinates),
     so RK4 needs steps below 2.3 ms: ~88 substeps per interval at N = 100, T = 20 s.
     """
-    x, u = np.asarray(cocp.guess.x)[:, 0], np.zeros(2)
-    ratio = rk4_step_ratio(cocp.ocp, x, u, cocp.parameters, T / method.N / method.substeps)
+    x, u = np.asarray(numbers.guess.x)[:, 0], np.zeros(cocp.ocp.nu)
+    ratio = rk4_step_ratio(cocp.ocp, x, u, numbers.parameters, T / method.N / method.substeps)
     if ratio > RK4_REAL_LIMIT:
         need = int(math.ceil(method.substeps * ratio / RK4_REAL_LIMIT))
         raise ProblemError(

@@ -17,10 +17,8 @@ import numpy as np
 
 from ..errors import OCPError
 from ..model.control import build_control_model
-from ..problem import Problem
+from ..problem import Problem, bind
 from ..transcription import Guess, Transcription
-from . import parameters
-from .coordinates import from_model
 from .resimulation import OptimalResult, resimulated
 from .statement import CraneOCP, build_crane_ocp
 from .terminal import settings
@@ -40,10 +38,12 @@ def polished(problem: Problem, result: OptimalResult, compile: bool = False) -> 
     full = problem.replace(
         optimal=dataclasses.replace(opt, model="full", transcription="collocation", solver="ipopt")
     )
-    cocp = build_crane_ocp(full)
+    setup = bind(full)
+    cocp = build_crane_ocp(setup)
     options = {"max_iter": 1000, "tol": 1e-8, **opt.ipopt}
     tr = Transcription(cocp.ocp, cocp.method, options, verbose=False, compile=compile)
-    sol = tr.solve(p=cocp.parameters, guess=full_guess(problem, result, cocp))
+    P = cocp.numbers(setup).parameters
+    sol = tr.solve(p=P, guess=full_guess(problem, result, cocp, setup.p))
     if not sol.success:
         raise OCPError(
             f"the control-model optimum left {residual:.3g} rad of residual sway on the full "
@@ -51,7 +51,7 @@ def polished(problem: Problem, result: OptimalResult, compile: bool = False) -> 
             f"IPOPT says {sol.status} after {sol.iterations} iterations"
         )
     out = resimulated(
-        full, cocp, sol, result.build_time_s + tr.build_time_s,
+        setup, cocp, sol, result.build_time_s + tr.build_time_s,
         solver="ipopt", transcription=f"{result.transcription} + collocation polish",
         model="control + full polish",
     )  # fmt: skip
@@ -67,12 +67,13 @@ def polished(problem: Problem, result: OptimalResult, compile: bool = False) -> 
     )
 
 
-def full_guess(problem: Problem, result: OptimalResult, cocp: CraneOCP) -> Guess:
+def full_guess(problem: Problem, result: OptimalResult, cocp: CraneOCP, p) -> Guess:
     """The control optimum as a guess of the full model's OCP (rope-stretch coordinates)."""
     control = build_control_model(problem.model)
     X = np.asarray(result.solution.x_grid)
     n, nx = X.shape[1], control.nx
-    p = parameters.get(cocp.parameters, "p")
-    x_full = np.array(control.to_full.map(n)(X[:nx], X[nx : nx + 2], p))
-    Y = from_model(np.vstack([x_full, X[nx:]]), cocp.rope)
+    x_c, rest = X[:nx], X[nx:]  # the control state, then (f1, f2, peak) as in the full OCP
+    f = rest[: control.nu]
+    x_full = np.array(control.to_full.map(n)(x_c, f, p))
+    Y = cocp.variables.coords.from_model(np.vstack([x_full, rest]))
     return Guess(x=Y, u=np.asarray(result.solution.u), T=float(result.solution.T))

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis.metrics import compute_metrics
-from ..problem import Problem, bind
+from ..problem import Setup
 from ..simulation import SupplyProgram, Trajectory, run_program, simulator_for
 from ..transcription import OCPResult
 from .statement import CraneOCP, hold_duration
@@ -45,6 +45,9 @@ class OptimalResult:
         solved on (``solver.json``); the trajectory and metrics are the full model's always.
     references
         The optimal converter references on the OCP grid [Hz], (2, N + 1).
+    plan
+        The OCP's states and references on its grid by name, in model coordinates
+        (:meth:`sample`).
     """
 
     trajectory: Trajectory
@@ -60,6 +63,14 @@ class OptimalResult:
     transcription: str = "collocation"
     references: np.ndarray | None = None
     model: str = "full"
+    plan: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def sample(self, name: str) -> np.ndarray:
+        """The optimal plan's ``name`` (a model state or ``f1``, ``f2``) on the OCP grid."""
+        try:
+            return self.plan[name]
+        except KeyError:
+            raise KeyError(f"{name!r} is not in the plan; known: {sorted(self.plan)}") from None
 
     def solver_summary(self) -> dict:
         """Content of ``solver.json``."""
@@ -84,11 +95,11 @@ class OptimalResult:
 
 
 def resimulated(
-    problem: Problem, cocp: CraneOCP, sol: OCPResult, build_time_s: float, **fields
+    setup: Setup, cocp: CraneOCP, sol: OCPResult, build_time_s: float, **fields
 ) -> OptimalResult:
     """The OptimalResult of a solved OCP: re-simulated (:func:`resimulate`), measured."""
     start = time.perf_counter()
-    tr, T = resimulate(problem, cocp, sol)
+    tr, T = resimulate(setup, cocp, sol)
     return OptimalResult(
         trajectory=tr,
         metrics=compute_metrics(tr, hold_start=T, manoeuvre_end=T),
@@ -99,17 +110,19 @@ def resimulated(
         build_time_s=build_time_s,
         solve_time_s=sol.solve_time_s,
         resimulation_time_s=time.perf_counter() - start,
+        plan=cocp.plan(sol),
         **fields,
     )
 
 
-def resimulate(problem: Problem, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajectory, float]:
+def resimulate(setup: Setup, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajectory, float]:
     """Integrate the optimal references with IDAS, then hold them for the hold phase.
 
     The integrator is the problem's (``simulation.method``). The output grid refines the
     OCP grid (a whole number of steps per interval, about ``simulation.dt``), so the
     piecewise-linear references are reproduced exactly.
     """
+    problem = setup.problem
     T = float(sol.T)
     h = T / sol.N
     substeps = max(1, int(math.ceil(h / problem.simulation.dt - 1e-9)))
@@ -119,10 +132,9 @@ def resimulate(problem: Problem, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajec
     grid = np.arange(n + 1) * dt
     rates = np.hstack([np.repeat(sol.u, substeps, axis=1), np.zeros((2, n_hold))])
     supply = SupplyProgram(f0=cocp.references(sol.x_grid)[:, 0].copy(), rate=rates)
-    setup = bind(problem)
     # The optimal references are the supply frequencies: no slip compensation on top.
     sim = simulator_for(setup, grid, slip_compensation=False)
-    tr = run_program(setup, supply, grid, cocp.X_init[:12], sim)
+    tr = run_program(setup, supply, grid, setup.x0, sim)
     return tr, T
 
 

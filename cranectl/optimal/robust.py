@@ -4,9 +4,10 @@
 fractions, :class:`cranectl.problem.schema.Robust`): the nominal crane and ``scenarios``
 cranes evenly spaced on the diagonal from (low rope, low mass) to (high rope, high mass),
 the nominal counted once. Each scenario is the crane OCP of
-:func:`~.statement.build_crane_ocp` for that crane, started from that crane's own initial
-state but with the *nominal* initial converter references (the commands are one and the
-same); :func:`cranectl.transcription.scenarios.stack_scenarios` shares the reference rates
+:func:`~.statement.build_crane_ocp` for that crane (built once, with its scales), started
+from that crane's own initial state but with the *nominal* initial converter references
+(the commands are one and the same); :func:`cranectl.transcription.scenarios.stack_scenarios`
+shares the reference rates
 among them. The nominal crane must end on its steady motion, and every scenario crane with
 its residual sway amplitude bounded by ``optimal.residual_sway``; the cost is the
 scenarios' mean. Asking the other cranes to be steady at T as well (drive speeds, spring
@@ -24,10 +25,10 @@ import time
 import numpy as np
 
 from ..errors import OCPError, ProblemError
-from ..problem import Problem, bind
+from ..problem import Problem, Setup, bind
 from ..transcription import Guess, OCPResult, Transcription
 from ..transcription.scenarios import stack_scenarios
-from . import parameters
+from .blocks import REFERENCES
 from .guess import simulated_guess
 from .optimizer import (
     CRANE_WARM_START,
@@ -36,7 +37,7 @@ from .optimizer import (
     _default_threads,
     resimulated,
 )
-from .statement import build_crane_ocp
+from .statement import CraneOCP, build_crane_ocp, numeric_parameters
 
 #: The stacked problem stalls near its optimum (measured at 24 s, N = 100: primal
 #: infeasibility 3e-7 from iteration ~140 on, dual 0.2, steps cut by the line search for
@@ -77,38 +78,40 @@ def scenario_problems(problem: Problem, spread: float = 1.0) -> list[Problem]:
     return cranes
 
 
-def _scenario_ocps(cranes: list[Problem]):
+def _scenario_ocps(setups: list[Setup]) -> list[CraneOCP]:
     """The nominal crane ends on its steady motion with its residual sway bounded; the
     others, following its commands, only with their residual sway bounded."""
-    return [build_crane_ocp(c, bounded_sway=True, sway_only=k > 0) for k, c in enumerate(cranes)]
+    return [build_crane_ocp(s, bounded_sway=True, sway_only=k > 0) for k, s in enumerate(setups)]
 
 
 class RobustOptimizer:
     """The stacked scenario OCP of one problem, built once (the counterpart of
-    :class:`~.optimizer.Optimizer`)."""
+    :class:`~.optimizer.Optimizer`): the continuation changes only the parameters."""
 
     def __init__(
         self,
-        problem: Problem,
+        problem: Problem | Setup,
         verbose: bool = False,
         compile: bool = False,
         nominal: OCPResult | None = None,
     ):
         start = time.perf_counter()
-        self.problem = problem
+        self.setup = problem if isinstance(problem, Setup) else bind(problem)
+        self.problem = problem = self.setup.problem
         self.scenarios = scenario_problems(problem)
-        f0 = bind(problem).f0  # the nominal references at t = 0: the commands are shared
-        self.cocps = _scenario_ocps(self.scenarios)
-        self._f0 = f0
-        self.parameters = self._stacked_parameters(self.cocps)
+        setups = [self.setup, *(bind(s) for s in self.scenarios[1:])]
+        self._f0 = self.setup.f0  # the nominal references at t = 0: the commands are shared
+        self.cocps = _scenario_ocps(setups)
+        self.parameters = self._stacked_parameters(setups)
         # Each scenario's guess: its crane simulated under the nominal optimal references
         # (the shared commands' natural start; ramps leave IPOPT far from feasible).
         if nominal is None:  # a caller that solved the nominal OCP already passes it
-            nominal = Optimizer(problem, verbose=False).solve().solution
-        refs = nominal.x_grid[12:14]
+            nominal = Optimizer(self.setup, verbose=False).solve().solution
+        refs = np.vstack([self.cocps[0].sample(nominal, n) for n in REFERENCES])
+        coords = self.cocps[0].variables.coords
         guesses = [
-            simulated_guess(dataclasses.replace(bind(s), f0=f0), nominal.t_grid, refs)
-            for s in self.scenarios
+            simulated_guess(dataclasses.replace(s, f0=self._f0), nominal.t_grid, refs, coords)
+            for s in setups
         ]
         self.guess = Guess(x=np.vstack([g.x for g in guesses]), u=guesses[0].u, T=guesses[0].T)
         opt = problem.optimal
@@ -124,15 +127,11 @@ class RobustOptimizer:
         self.build_time_s = time.perf_counter() - start
         self.continuation: list[tuple[float, str, int]] = []
 
-    def _stacked_parameters(self, cocps) -> np.ndarray:
+    def _stacked_parameters(self, setups: list[Setup]) -> np.ndarray:
         """``P`` of every scenario, with the nominal initial references (shared commands)."""
-        Ps = []
-        for cocp in cocps:
-            X_init = parameters.get(cocp.parameters, "X_init").copy()
-            X_init[12:14] = self._f0
-            values = {name: parameters.get(cocp.parameters, name) for name, _ in parameters.FIELDS}
-            Ps.append(parameters.pack({**values, "X_init": X_init}))
-        return np.concatenate(Ps)
+        fields = self.cocps[0].fields
+        shared = [dataclasses.replace(s, f0=self._f0) for s in setups]
+        return np.concatenate([numeric_parameters(s, fields) for s in shared])
 
     def solve(self) -> OptimalResult:
         """Solve the stacked OCP and re-simulate the shared commands on the nominal crane.
@@ -143,8 +142,11 @@ class RobustOptimizer:
         """
         sol, self.continuation = None, []
         for spread in CONTINUATION:
-            cocps = _scenario_ocps(scenario_problems(self.problem, spread))
-            p = self.parameters if spread == 1.0 else self._stacked_parameters(cocps)
+            if spread == 1.0:
+                p = self.parameters
+            else:
+                cranes = scenario_problems(self.problem, spread)
+                p = self._stacked_parameters([self.setup, *(bind(c) for c in cranes[1:])])
             sol = self.transcription.solve(
                 p=p, guess=self.guess if sol is None else None, warm_start=sol
             )
@@ -168,7 +170,7 @@ class RobustOptimizer:
                 "optimal.robust ranges give the shared commands more room"
             )
         return resimulated(
-            self.problem,
+            self.setup,
             nominal,
             sol,
             self.build_time_s,

@@ -8,11 +8,15 @@ references are continuous and piecewise linear, the drive torques are continuous
 Kloss motors can actually produce them. The drive torques are the Kloss torques of those
 references, so an optimal profile is commandable by construction.
 
-The OCP works in rope-stretch coordinates (:mod:`.coordinates`).
+The OCP works in the model's OCP coordinates (rope stretch for the full model,
+:mod:`cranectl.model.coordinates`) and is assembled from the pieces the MPC shares
+(:mod:`.blocks`): dynamics, path rows, bounds, scaling.
 
-The OCP parameter vector ``P`` (:mod:`.parameters`) holds the crane's parameters, the
-initial state, the targets and the end equilibrium. Re-solving for another crane (load mass,
-rope length) only changes ``P``; nothing is rebuilt.
+Structure and numbers are apart: :class:`CraneOCP` is the statement, built once per
+structure (model options, ``optimal:`` settings, grid); :meth:`CraneOCP.numbers` gives a
+crane's numbers, the OCP parameter vector ``P`` (:mod:`.parameters`: the model parameters
+``p``, the initial state, the targets and the end equilibrium) and a guess. Re-solving for
+another crane (load mass, rope length) only changes ``P``; nothing is rebuilt.
 
 Cost (integrated over the manoeuvre, divided by its nominal duration ``T_n``)::
 
@@ -34,15 +38,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..model import STATES, CraneModel, drives
 from ..problem import Problem, Setup, bind
-from ..problem.schema import Limits, Optimal, Weights
-from ..transcription import OCP, Collocation, ControlRate, Guess
-from . import parameters
-from .coordinates import N_OCP, defect_scale, rope_of, state_scale, to_model
+from ..problem.schema import Optimal, Weights
+from ..transcription import OCP, Collocation, ControlRate, Guess, OCPResult
+from . import blocks
+from .blocks import PEAK, RATES, REFERENCES, Variables
 from .guess import ramp_guess
-from .parameters import N_X
-from .terminal import end_targets, settings, sway_signals, terminal_conditions
+from .parameters import Fields, open_loop_fields
+from .terminal import END_POSITIONS, end_targets, settings, terminal_conditions
 
 _NU_DOT_0 = 0.01  # rad/s, normalisation of the sway-rate weight
 _OMEGA_0 = 0.01  # rad/s, normalisation of the transmission-oscillation weight
@@ -50,70 +53,94 @@ _FDOT_0 = 1.0  # Hz/s, normalisation of the smoothness weight
 _TORQUE_0 = 1e4  # N m, normalisation of the elastic-torque weight
 
 #: What each path row constrains, in order (the cap row only when a cap is set).
-PATH_ROWS = (
-    "slip speed / critical slip speed, slewing motor (stable Kloss branch)",
-    "slip speed / critical slip speed, hoist motor (stable Kloss branch)",
-    "slewing torque rate / limit",
-    "hoist torque rate / limit",
-    "(rope deviation nu / sway limit)^2",
-    "peak elastic torque plateau (+) [10 kN m]",
-    "peak elastic torque plateau (-) [10 kN m]",
-    "slewing elastic torque / cap",
-)
-OCP_STATES = (*STATES[:1], "rope_stretch", *STATES[2:7], "rope_stretch_dot", *STATES[8:])
-OCP_STATES = (*OCP_STATES, "f1", "f2", "peak_elastic_torque")
+PATH_ROWS = tuple(blocks.PATH_ROWS.values())
 
 
 @dataclass(frozen=True)
+class CraneNumbers:
+    """One crane's numbers for a :class:`CraneOCP`: what changes without a rebuild.
+
+    Attributes
+    ----------
+    parameters
+        Numeric ``P``.
+    X_init
+        Initial state with the converter references (model coordinates).
+    guess
+        Initial guess, from a simulation of linear reference ramps (OCP coordinates).
+    """
+
+    parameters: np.ndarray
+    X_init: np.ndarray
+    guess: Guess
+
+
+@dataclass(frozen=True, eq=False)
 class CraneOCP:
-    """A crane OCP ready for transcription.
+    """A crane OCP's structure, ready for transcription (built once; see the module).
 
     Attributes
     ----------
     ocp
         The model-agnostic statement.
-    parameters
-        Numeric ``P`` for this problem.
-    X_init
-        Initial state including the converter references (model coordinates).
-    guess
-        Initial guess, from a simulation of linear reference ramps (OCP coordinates).
     settings
         The problem file's ``optimal:`` section.
     method
         Collocation settings.
-    rope
-        ``(n, r)`` of the coordinate change (:func:`to_model`): the OCP's states,
-        ``solution.x_grid`` and ``x_colloc`` among them, carry the rope stretch in rows 1
-        and 7; :meth:`model_states` converts them.
+    variables
+        The statement's symbols and names (:class:`~.blocks.Variables`): the OCP state
+        names, the parameter layout ``fields``, the coordinates ``coords``.
     row_names
         Constraint group -> what each row constrains (``path``, ``terminal``, and the
         state names for ``x_bound``, ``dynamics``).
     """
 
     ocp: OCP
-    parameters: np.ndarray
-    X_init: np.ndarray
-    guess: Guess
     settings: Optimal
     method: Collocation
-    rope: tuple[float, float]
+    variables: Variables
     row_names: dict[str, tuple[str, ...]]
+
+    @property
+    def fields(self) -> Fields:
+        """The layout of ``P``."""
+        return self.variables.fields
+
+    @property
+    def model(self):
+        return self.variables.model
+
+    def numbers(self, setup: Setup) -> CraneNumbers:
+        """The numbers of the crane ``setup`` binds (same structure: model options and
+        ``optimal:`` settings): ``P``, the initial state and the ramp guess."""
+        guess = ramp_guess(setup, self.method.N, self.variables.coords)
+        return CraneNumbers(numeric_parameters(setup, self.fields), setup.X_init, guess)
+
+    def model_states(self, Y: np.ndarray) -> np.ndarray:
+        """OCP states (rows of ``Y``, OCP coordinates) in model coordinates."""
+        return self.variables.coords.to_model(Y)
 
     #: The model the OCP is stated on (``optimal.model``).
     ocp_model = "full"
 
-    def model_states(self, Y: np.ndarray) -> np.ndarray:
-        """OCP states (rows of ``Y``, rope-stretch coordinates) in model coordinates."""
-        return to_model(Y, self.rope)
-
     def references(self, Y: np.ndarray) -> np.ndarray:
         """The converter references (rows ``f1, f2``) of OCP states ``Y``."""
-        return np.asarray(Y)[12:14]
+        return np.asarray(self.variables.states.take(np.asarray(Y), REFERENCES))
 
     def named_states(self, Y: np.ndarray) -> dict[str, np.ndarray]:
         """The model's states by name, in model coordinates, of OCP states ``Y``."""
-        return dict(zip(STATES, self.model_states(Y)[:12], strict=True))
+        X = self.variables.model_states.view(self.model_states(Y))
+        return {name: X[name] for name in self.model.state_names}
+
+    def plan(self, sol: OCPResult) -> dict[str, np.ndarray]:
+        """Every OCP state of a solution on its grid by name, in model coordinates."""
+        X = self.variables.model_states.view(self.model_states(np.asarray(sol.x_grid)))
+        return X.dict()
+
+    def sample(self, sol: OCPResult, name: str) -> np.ndarray:
+        """A state of the solution on its grid by name, in model coordinates (``"f1"``,
+        ``"phi_dot"``, ``"beta"``)."""
+        return self.plan(sol)[name]
 
     def row_name(self, group: str, index: int) -> str:
         """What constraint row ``index`` of ``group`` constrains (for messages)."""
@@ -128,14 +155,19 @@ def hold_duration(problem: Problem) -> float:
 
 
 def build_crane_ocp(
-    problem: Problem, implicit: bool = True, bounded_sway: bool = False, sway_only: bool = False
+    problem: Problem | Setup,
+    implicit: bool = True,
+    bounded_sway: bool = False,
+    sway_only: bool = False,
 ) -> CraneOCP:
     """State the problem file's optimal control problem on the model's Functions.
 
     Parameters
     ----------
     problem
-        A problem with an ``optimal:`` section.
+        A problem with an ``optimal:`` section, or its :class:`~cranectl.problem.Setup`.
+        Its crane sets only the scales and the coordinates (typical magnitudes); the
+        numbers of any crane enter through :meth:`CraneOCP.numbers`.
     implicit
         State the dynamics in mass-matrix form ``E(X) Ẋ = F(X, w)`` with
         ``E = diag(I, M(q), I)`` (:attr:`CraneModel.mass_rhs`) rather than as
@@ -148,157 +180,89 @@ def build_crane_ocp(
         pendulum exactly at rest, also for a fixed final time; ``sway_only`` without the
         drive's end rows (see :func:`~.terminal.terminal_conditions`).
     """
-    # Long: it lists the statement's fields in one OCP(...) call, each built by a helper.
-    opt = settings(problem)
-    setup = bind(problem)
-    model, X_init, rope = setup.model, setup.X_init, rope_of(problem)
-    P = numeric_parameters(setup)
-    Y = ca.SX.sym("X", N_OCP)  # the OCP state, rope-stretch coordinates
-    w = ca.SX.sym("w", 2)
-    Ps = ca.SX.sym("P", P.size)
-    # The state derivative as the path and terminal functions receive it from the
-    # transcription (no second evaluation of the dynamics at the same node).
-    Ydot = ca.SX.sym("Xdot", N_OCP)
-    X, Xdot = to_model(Y, rope), to_model(Ydot, rope)
-    dynamics, mass = _dynamics(model, Y, X, w, Ps, implicit)
-    ps = parameters.get(Ps, "p")
-    named = {n: ps[k] for k, n in enumerate(model.parameter_names)}
-    path, path_lb, path_ub = _path(model, opt.limits, (Y, X), w, Ps, named, (Ydot, Xdot))
-    stage_cost, terminal_cost = _costs(model, opt, Y, X, w, Ps, named)
-    terminal, t_lb, t_ub, t_names = terminal_conditions(
-        opt, model, (Y, X), w, Ps, named, (Ydot, Xdot), bounded_sway, sway_only
-    )
-    lim = opt.limits
-    x_lb, x_ub = np.full(N_OCP, -np.inf), np.full(N_OCP, np.inf)
-    x_lb[N_X] = 0.0
-    x_lb[8], x_ub[8] = -lim.slew_speed, lim.slew_speed
-    x_lb[12:N_X], x_ub[12:N_X] = -lim.frequency_max, lim.frequency_max
-    x_lb[5] = 0.1 * X_init[5]  # the rope stays a rope
+    setup = problem if isinstance(problem, Setup) else bind(problem)
+    opt, model = settings(setup.problem), setup.model
+    fields = open_loop_fields(model)
+    v = blocks.variables(model, model.coordinates(setup.p), (PEAK,), RATES, fields)
+    F, E = blocks.dynamics(v, implicit, [0])
+    args, names = [v.Y, v.w, v.P], ["X", "w", "P"]
+    dynamics = ca.Function("F", args, [F], names, ["F" if implicit else "Xdot"])
+    mass = ca.Function("E", args, [E], names, ["E"]) if implicit else None
+    path, path_lb, path_ub, path_names = blocks.path_rows(v, opt.limits)
+    terminal, t_lb, t_ub, t_names = terminal_conditions(opt, v, bounded_sway, sway_only)
+    x_lb, x_ub = blocks.state_bounds(v, opt.limits, float(model.state(setup.x0).u))
+    rate = np.full(len(RATES), opt.limits.frequency_rate)
+    initial = v.model_states.take(v.X, [*model.state_names, *REFERENCES]) - v.param("X_init")
     statement = OCP(
         dynamics=dynamics,
         T=(opt.min_final_time, opt.final_time) if opt.free_final_time else opt.final_time,
-        stage_cost=stage_cost,
-        terminal_cost=terminal_cost,
-        path=path,
+        **_costs(opt, v),
+        path=ca.Function("g", [*args, v.Ydot], [path]),
         path_lb=path_lb,
         path_ub=path_ub,
         x_lb=x_lb,
         x_ub=x_ub,
-        u_lb=np.full(2, -lim.frequency_rate),
-        u_ub=np.full(2, lim.frequency_rate),
-        initial=ca.Function("h0", [Y, Ps], [X[:N_X] - parameters.get(Ps, "X_init")]),
+        u_lb=-rate,
+        u_ub=rate,
+        initial=ca.Function("h0", [v.Y, v.P], [initial]),
         terminal=terminal,
         terminal_lb=t_lb,
         terminal_ub=t_ub,
-        x_scale=state_scale(X_init, rope),
-        u_scale=np.full(2, lim.frequency_rate),
+        x_scale=blocks.state_scale(v, setup.x0, {}),
+        u_scale=rate,
         control_rate=ControlRate(),
         mass=mass,
-        defect_scale=defect_scale(model, setup.p, X_init, rope) if implicit else None,
+        defect_scale=blocks.defect_scale(v, setup.p, setup.x0, {}) if implicit else None,
     )
-    method = Collocation(
-        N=int(opt.collocation.intervals),
-        degree=int(opt.collocation.degree),
-        scheme=opt.collocation.scheme,
-    )
-    guess = ramp_guess(setup, method.N)
-    n_path = path_lb.size
+    col = opt.collocation
+    method = Collocation(N=int(col.intervals), degree=int(col.degree), scheme=col.scheme)
     names = {
-        "path": PATH_ROWS[:n_path],
+        "path": path_names,
         "terminal": t_names,
-        "initial": OCP_STATES[:N_X],
-        "x_bound": OCP_STATES,
-        "dynamics": OCP_STATES,
+        "initial": tuple(n for n in v.states.names if n != PEAK),
+        "x_bound": v.states.names,
+        "dynamics": v.states.names,
         "u_bound": ("slewing reference rate f1_dot [Hz/s]", "hoist reference rate f2_dot [Hz/s]"),
     }
-    return CraneOCP(statement, P, X_init, guess, opt, method, rope, names)
+    return CraneOCP(statement, opt, method, v, names)
 
 
-def numeric_parameters(setup: Setup) -> np.ndarray:
+def numeric_parameters(setup: Setup, fields: Fields | None = None) -> np.ndarray:
     """The numeric OCP parameter vector ``P`` of a bound problem (:mod:`.parameters`)."""
+    fields = fields or open_loop_fields(setup.model)
     opt = settings(setup.problem)
-    x0, target = setup.x0, opt.target
+    target = opt.target
     end = end_targets(setup)
+    u0 = float(setup.model.state(setup.x0).u)
     values = {
         "p": setup.p,
         "X_init": setup.X_init,
         "phi_T": 0.0 if target.slew_angle is None else target.slew_angle,
-        "u_T": x0[5] + (0.0 if target.lowering is None else target.lowering),
+        "u_T": u0 + (0.0 if target.lowering is None else target.lowering),
         # the elastic torque the manoeuvre ends with
-        "M_ref": -setup.problem.crane.C1 * end["end_pos"][0],
+        "M_ref": -setup.problem.crane.C1 * END_POSITIONS.view(end["end_pos"]).spring_deflection,
         **end,
     }
-    return parameters.pack(values)
+    return fields.pack(values)
 
 
-def _dynamics(model: CraneModel, Y, X, w, Ps, implicit: bool):
-    """``F`` (and the mass matrix ``E`` if implicit) of the OCP state ``Y``."""
-    ps = parameters.get(Ps, "p")
-    x, f = X[:12], X[12:N_X]
-    # Ẋ = T Ẏ with T = ∂X/∂Y (constant for given n, r); Ẏ's kinematic rows are Y's rates.
-    T_y = ca.jacobian(X, Y)
-    if implicit:
-        M, rhs = model.mass_rhs(x, f, ps)
-        # M q̈ = rhs with q̈ = T_v ÿ; the kinematic rows stay ẏ_q = y_v (identity).
-        E = ca.diagcat(ca.SX.eye(6), ca.mtimes(M, T_y[6:12, 6:12]), ca.SX.eye(N_OCP - 12))
-        dynamics = ca.Function(
-            "F", [Y, w, Ps], [ca.vertcat(Y[6:12], rhs, w, 0)], ["X", "w", "P"], ["F"]
-        )
-        return dynamics, ca.Function("E", [Y, w, Ps], [E], ["X", "w", "P"], ["E"])
-    qdd = model.f(x, f, ps)[6:]
-    ydd = ca.solve(T_y[6:12, 6:12], qdd)  # T_v is constant: a linear solve of numbers
-    dynamics = ca.Function(
-        "F", [Y, w, Ps], [ca.vertcat(Y[6:12], ydd, w, 0)], ["X", "w", "P"], ["Xdot"]
-    )
-    return dynamics, None
-
-
-def _path(model: CraneModel, lim: Limits, states, w, Ps, named, rates):
-    """The path rows of :data:`PATH_ROWS` and their bounds."""
-    (Y, X), (Ydot, _) = states, rates
-    ps = parameters.get(Ps, "p")
-    x, f = X[:12], X[12:N_X]
-    tau = model.drive_torques(x, f, ps)
-    # The drive torques depend on (q̇, f) only: their rate is linear in Ẋ.
-    tau_rate = ca.jtimes(tau, Y[:N_X], Ydot[:N_X])
-    drive = [{k: named[f"{k}{i}"] for k in drives.DRIVE_PARAMETERS} for i in (1, 2)]
-    slip = ca.vertcat(*(drives.slip_ratio(f[i], x[6 + i], drive[i]) for i in (0, 1)))
-    sig = sway_signals(model, x, ps)
-    M_el1, peak = named["C1"] * (x[2] - x[0]), Y[N_X]
-    rows = [
-        slip,
-        tau_rate[0] / lim.torque_rate_slew,
-        tau_rate[1] / lim.torque_rate_hoist,
-        (sig["nu_r"] ** 2 + sig["nu_t"] ** 2) / lim.sway**2,
-        (M_el1 - peak) / _TORQUE_0,
-        (-M_el1 - peak) / _TORQUE_0,
-    ]
-    k = lim.slip_margin
-    lb = [-k, -k, -1.0, -1.0, -np.inf, -np.inf, -np.inf]
-    ub = [k, k, 1.0, 1.0, 1.0, 0.0, 0.0]
-    if lim.elastic_torque_slew:  # the optional cap, |M_el1| <= M_cap
-        rows.append(M_el1 / lim.elastic_torque_slew)
-        lb, ub = [*lb, -1.0], [*ub, 1.0]
-    path = ca.Function("g", [Y, w, Ps, Ydot], [ca.vertcat(*rows)])
-    return path, np.array(lb), np.array(ub)
-
-
-def _costs(model: CraneModel, opt: Optimal, Y, X, w, Ps, named):
+def _costs(opt: Optimal, v: Variables) -> dict:
     """Stage cost ``L`` and terminal cost (see the module docstring)."""
     wt: Weights = opt.weights
-    ps = parameters.get(Ps, "p")
-    x = X[:12]
-    sig = sway_signals(model, x, ps)
-    M_el1, peak = named["C1"] * (x[2] - x[0]), Y[N_X]
-    M_ref = parameters.get(Ps, "M_ref")
+    sig = blocks.sway(v)
+    M_el1, peak = blocks.elastic_torque(v), v.y(PEAK)
+    M_ref = v.param("M_ref")
     stage = (
         wt.sway_rate * (sig["nu_r_dot"] ** 2 + sig["nu_t_dot"] ** 2) / _NU_DOT_0**2
-        + wt.elastic * ((x[6] - x[8]) / _OMEGA_0) ** 2
+        + wt.elastic * (blocks.transmission_rate(v) / _OMEGA_0) ** 2
         + wt.torque * ((M_el1 - M_ref) / _TORQUE_0) ** 2
-        + wt.smoothness * ca.sumsqr(w) / _FDOT_0**2
+        + wt.smoothness * ca.sumsqr(v.w) / _FDOT_0**2
     ) / opt.final_time
     T = ca.SX.sym("T")
     end_cost = wt.peak_torque * peak / _TORQUE_0
     if opt.free_final_time:
         end_cost += wt.time * T
-    return ca.Function("L", [Y, w, Ps], [stage]), ca.Function("Phi", [Y, Ps, T], [end_cost])
+    return {
+        "stage_cost": ca.Function("L", [v.Y, v.w, v.P], [stage]),
+        "terminal_cost": ca.Function("Phi", [v.Y, v.P, T], [end_cost]),
+    }

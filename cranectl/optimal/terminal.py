@@ -6,12 +6,17 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ProblemError
-from ..model import CraneModel, equilibrium
+from ..model import CraneModel, Names, equilibrium
 from ..problem import Problem, Setup
 from ..problem.schema import Optimal
 from ..problem.setup import references_for
-from . import parameters
-from .parameters import END_FIELDS, N_X
+from . import blocks
+from .parameters import END_FIELDS
+
+#: What an equilibrium fixes (φ and u are free), the layout of ``end_pos`` in ``P``.
+END_POSITIONS = Names(
+    ("spring_deflection", "rope_stretch", "load_lag", "load_radius"), None, "end position"
+)
 
 
 def settings(problem: Problem) -> Optimal:
@@ -21,9 +26,11 @@ def settings(problem: Problem) -> Optimal:
     return problem.optimal
 
 
-def relative_positions(x: np.ndarray, c) -> np.ndarray:
-    """``(α − φ, n u − β r, ψ − φ, x)``: what an equilibrium fixes (φ and u are free)."""
-    return np.array([x[0] - x[2], c.n * x[5] - x[1] * c.r, x[3] - x[2], x[4]])
+def relative_positions(model: CraneModel, x, n, r):
+    """``(α − φ, n u − β r, ψ − φ, x)`` (:data:`END_POSITIONS`), numeric or symbolic."""
+    s = model.state(x)
+    rows = (s.alpha - s.phi, n * s.u - s.beta * r, s.psi - s.phi, s.x)
+    return ca.vertcat(*rows) if isinstance(x, (ca.SX, ca.MX)) else np.array(rows, dtype=float)
 
 
 def end_targets(setup: Setup) -> dict[str, np.ndarray]:
@@ -40,7 +47,7 @@ def end_targets(setup: Setup) -> dict[str, np.ndarray]:
     problem, model, p = setup.problem, setup.model, setup.p
     opt = settings(problem)
     c = problem.crane
-    u_a = float(setup.x0[5])
+    u_a = float(model.state(setup.x0).u)
     if opt.kind == "startup":
         f_end = np.array([problem.motors.slew.f_n, problem.motors.hoist.f_n])
         a = equilibrium.steady_motion(model, p, u_a, f_end)
@@ -50,17 +57,12 @@ def end_targets(setup: Setup) -> dict[str, np.ndarray]:
         lowering = opt.target.lowering or 0.0
         u_b = u_a + max(lowering, 1.0)
         a, b = equilibrium.rest(model, p, u_a), equilibrium.rest(model, p, u_b)
-        f_end = references_for(problem, b.tau, b.x[6:8])
-    pos_a, pos_b = relative_positions(a.x, c), relative_positions(b.x, c)
+        f_end = references_for(problem, b.tau, model.state(b.x)[["alpha_dot", "beta_dot"]])
+    pos_a = relative_positions(model, a.x, c.n, c.r)
+    pos_b = relative_positions(model, b.x, c.n, c.r)
     slope = (pos_b - pos_a) / (u_b - u_a)
-    values = (pos_a, slope, b.x[6:12], f_end, u_a)
+    values = (pos_a, slope, model.state(b.x).qd, f_end, u_a)
     return dict(zip(END_FIELDS, values, strict=True))
-
-
-def sway_signals(model: CraneModel, x, ps) -> dict:
-    """``ν_r, ν_t`` and their rates by name (the model's cheap sway Function)."""
-    y = model.sway(x, ps)
-    return {name: y[k] for k, name in enumerate(("nu_r", "nu_t", "nu_r_dot", "nu_t_dot"))}
 
 
 #: Terminal rows every manoeuvre has, in units of typical deviations.
@@ -83,16 +85,26 @@ _PENDULUM_NAMES = (
 )
 
 
+#: Units of the end rows: typical deviations (1 mrad, 1 mm, 1 mrad, 1 cm; 0.01 rad/s,
+#: 0.1 rad/s for the drum, 0.01 m/s).
+_POSITION_UNITS = {
+    "spring_deflection": 1e-3,
+    "rope_stretch": 1e-3,
+    "load_lag": 1e-3,
+    "load_radius": 1e-2,
+}
+_SPEED_UNITS = {
+    "alpha_dot": 0.01,
+    "beta_dot": 0.1,
+    "phi_dot": 0.01,
+    "psi_dot": 0.01,
+    "x_dot": 0.01,
+    "u_dot": 0.01,
+}
+
+
 def terminal_conditions(
-    opt: Optimal,
-    model: CraneModel,
-    states,
-    w,
-    Ps,
-    named,
-    rates,
-    bounded_sway: bool = False,
-    sway_only: bool = False,
+    opt: Optimal, v: blocks.Variables, bounded_sway: bool = False, sway_only: bool = False
 ):
     """Terminal conditions, from the model's own accelerations (its equilibrium).
 
@@ -111,39 +123,41 @@ def terminal_conditions(
 
     Returns the Function, its bounds and a name per row (for messages).
     """
-    (Y, X), (Ydot, Xdot) = states, rates  # OCP and model coordinates of the same state
-    x, f = X[:12], X[12:N_X]
-    phi_T, u_T = parameters.get(Ps, "phi_T"), parameters.get(Ps, "u_T")
-    pos_a, slope, qd_end, f_end, u_a = (parameters.get(Ps, name) for name in END_FIELDS)
-    qd, qdd = x[6:], Xdot[6:12]
-    u = x[5]
-    pos = ca.vertcat(x[0] - x[2], named["n"] * u - x[1] * named["r"], x[3] - x[2], x[4])
-    # Rows in units of typical deviations: 1 mrad, 1 mm, 1 mrad, 1 cm; 0.01 rad/s, 0.1 rad/s
-    # (drum), 0.01 m/s; 1 Hz. Linear in the state: the conditioning IPOPT needs at the end.
-    dpos = (pos - (pos_a + slope * (u - u_a))) / ca.DM([1e-3, 1e-3, 1e-3, 1e-2])
-    dvel = (qd - qd_end) / ca.DM([0.01, 0.1, 0.01, 0.01, 0.01, 0.01])
+    # Long: the rows by name, each in its unit, then the three kinds of end.
+    model = v.model
+    s, acc, pv = model.state(v.x), model.state(v.xdot), model.params(v.p)
+    pos_a, slope, qd_end, f_end, u_a = (v.param(name) for name in END_FIELDS)
+    slope_at = END_POSITIONS.view(slope)
+    pos = END_POSITIONS.view(relative_positions(model, v.x, pv.n, pv.r))
+    ref = END_POSITIONS.view(pos_a + slope * (s.u - u_a))
+    # Linear in the state: the conditioning IPOPT needs at the end.
+    dpos = {k: (pos[k] - ref[k]) / unit for k, unit in _POSITION_UNITS.items()}
+    qd_names = Names([model.state_names[i] for i in model.indices(["qd"])], None, "velocity")
+    end_qd = qd_names.view(qd_end)
+    dvel = {k: (s[k] - end_qd[k]) / unit for k, unit in _SPEED_UNITS.items()}
     # While lowering goes on the steady load radius grows: ẋ_end = (dx/du) u̇.
-    dvel[4] = (qd[4] - slope[3] * qd[5]) / 0.01
-    core = [dpos[0:2], dvel[[0, 1, 2, 5]], f - f_end]
+    dvel["x_dot"] = (s.x_dot - slope_at.load_radius * s.u_dot) / _SPEED_UNITS["x_dot"]
+    core = [dpos["spring_deflection"], dpos["rope_stretch"]]
+    core += [dvel[k] for k in ("alpha_dot", "beta_dot", "phi_dot", "u_dot")] + [v.f - f_end]
     names = [*_CORE_NAMES]
     if opt.kind != "startup":
         if opt.target.slew_angle is not None:
-            core.append(x[2] - phi_T)
+            core.append(s.phi - v.param("phi_T"))
             names.append("column angle phi - target [rad]")
         if opt.kind == "cycle" and opt.target.lowering is not None:
-            core.append(x[5] - u_T)
+            core.append(s.u - v.param("u_T"))
             names.append("rope length u - target [m]")
     core = ca.vertcat(*core)
+    args = [v.Y, v.w, v.P, v.Ydot]
     if not (opt.free_final_time or bounded_sway):
-        rows = ca.vertcat(core, dpos[2:4], dvel[[3, 4]])
+        pendulum = [dpos["load_lag"], dpos["load_radius"], dvel["psi_dot"], dvel["x_dot"]]
+        rows = ca.vertcat(core, *pendulum)
         zeros = np.zeros(rows.numel())
         names += _PENDULUM_NAMES
-        return ca.Function("hf", [Y, w, Ps, Ydot], [rows]), zeros, zeros, tuple(names)
-    g, z = named["g"], named["z"]
-    u = x[5]
-    omega_sq = g / u
-    sig = sway_signals(model, x, parameters.get(Ps, "p"))
-    amp_sq = (qdd[4] ** 2 + z * x[4] * qdd[3] ** 2) / (u * omega_sq) ** 2 + (
+        return ca.Function("hf", args, [rows]), zeros, zeros, tuple(names)
+    omega_sq = pv.g / s.u
+    sig = blocks.sway(v)
+    amp_sq = (acc.x_dot**2 + pv.z * s.x * acc.psi_dot**2) / (s.u * omega_sq) ** 2 + (
         sig["nu_r_dot"] ** 2 + sig["nu_t_dot"] ** 2
     ) / omega_sq
     if sway_only:
@@ -152,4 +166,4 @@ def terminal_conditions(
     lb = np.concatenate([np.zeros(core.numel()), [-np.inf]])
     ub = np.concatenate([np.zeros(core.numel()), [1.0]])
     names.append("residual sway amplitude^2 / bound^2")
-    return ca.Function("hf", [Y, w, Ps, Ydot], [rows]), lb, ub, tuple(names)
+    return ca.Function("hf", args, [rows]), lb, ub, tuple(names)

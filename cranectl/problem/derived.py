@@ -49,5 +49,5 @@ def derived_quantities(problem: Problem) -> dict[str, tuple[float, str, str]]:
     out["steady_slew_speed"] = (st.slew_speed if st else nan, "rad/s", how)
     out["steady_lowering_speed"] = (st.lowering_speed if st else nan, "m/s", how)
     sway = "(x_ss − z)/u0 at the model equilibrium" if st else how
-    out["steady_centrifugal_sway"] = ((st.x[4] - c.z) / u0 if st else nan, "rad", sway)
+    out["steady_centrifugal_sway"] = ((model.state(st.x).x - c.z) / u0 if st else nan, "rad", sway)
     return out

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ProblemError
-from ..model import drives
+from ..model import build_model, drives
 from .messages import last_line
 from .parameters import motor_parameters
 from .schema import Problem
@@ -46,12 +46,13 @@ def check_initial_state(p: Problem) -> None:
     except (ProblemError, RuntimeError) as exc:
         raise ProblemError("initial.state", f"{what}: {last_line(str(exc))}") from None
     x = st.x
+    radius = build_model(p.model).state(x).x
     if not np.all(np.isfinite(x)):
         raise ProblemError("initial.state", f"{what} (Newton's method gave a non-finite state)")
-    if x[4] <= 0:
+    if radius <= 0:
         raise ProblemError(
             "initial.state",
-            f"{what}: the only solution found has the load radius x = {x[4]:.4g} m <= 0 "
+            f"{what}: the only solution found has the load radius x = {radius:.4g} m <= 0 "
             f"(crane.z = {c.z:g} m)",
         )
     speeds = (st.slew_speed, c.n * st.lowering_speed / c.r)

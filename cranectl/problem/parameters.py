@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import PARAMETERS, drives, energies
+from ..model import build_model, drives, energies
 from .schema import Motor, Problem
 
 
@@ -15,11 +15,15 @@ def motor_parameters(motor: Motor) -> dict[str, float]:
 
 
 def parameter_vector(problem: Problem) -> np.ndarray:
-    """Numeric ``p`` for a problem, in the order of :data:`cranectl.model.PARAMETERS`."""
+    """Numeric ``p`` for a problem, packed by name in the model's own order
+    (:attr:`cranectl.model.CraneModel.parameter_names`)."""
     c = problem.crane
-    values = [getattr(c, name) for name in energies.CRANE_PARAMETERS]
-    values += [problem.model.sway_regularisation, problem.model.resistance_speed_scale]
-    values += motor_parameters(problem.motors.slew).values()
-    values += motor_parameters(problem.motors.hoist).values()
-    assert len(values) == len(PARAMETERS)
-    return np.array(values, dtype=float)
+    named = {name: getattr(c, name) for name in energies.CRANE_PARAMETERS}
+    named["eps_nu"] = problem.model.sway_regularisation
+    named["w_M0"] = problem.model.resistance_speed_scale
+    for suffix, motor in (("1", problem.motors.slew), ("2", problem.motors.hoist)):
+        named.update({f"{k}{suffix}": v for k, v in motor_parameters(motor).items()})
+    layout = build_model(problem.model).parameters
+    missing = set(layout.names) - set(named)
+    assert not missing, f"the problem gives no value for the model parameters {missing}"
+    return layout.pack(named)

@@ -28,7 +28,7 @@ class Setup:
     model
         The model for ``problem.model`` (built once per process).
     p
-        Numeric model parameters (:data:`cranectl.model.PARAMETERS` order).
+        Numeric model parameters ``p`` (in the order of ``model.parameter_names``).
     x0
         Initial state (12,) from ``problem.initial``.
     f0
@@ -62,9 +62,9 @@ def bind(problem: Problem) -> Setup:
     if problem.initial.state == "steady":
         f0 = rated_frequencies(problem)
     else:
-        y = np.array(model.outputs(x0, [0, 0], p)).ravel()
-        y = dict(zip(model.output_names, y, strict=True))
-        f0 = references_for(problem, [-y["M_el1"], -y["M_el2"]], x0[6:8])
+        y = model.output(np.array(model.outputs(x0, np.zeros(model.nu), p)).ravel())
+        speeds = model.state(x0)[["alpha_dot", "beta_dot"]]  # the mechanism axes
+        f0 = references_for(problem, [-y.M_el1, -y.M_el2], speeds)
     return Setup(problem, model, p, x0, f0)
 
 

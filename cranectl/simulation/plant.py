@@ -14,16 +14,12 @@ from collections.abc import Callable
 import casadi as ca
 import numpy as np
 
-from ..model import PARAMETERS, CraneModel, energies
+from ..model import CraneModel, Names
 from ..model.drives import SlipCompensation
-from ..model.wind import DISTURBANCES as _DISTURBANCES
 from ..problem import Problem
 from ..problem.mpc_schema import Gust, Wind
-from .simulator import call_with_arrays, signals_function
+from .simulator import call_with_arrays, integrated_names, signals_function, supply_of
 from .trajectory import Trajectory
-
-#: The disturbance names (the model's ``disturbance_names``), kept for callers of the old place.
-DISTURBANCES = _DISTURBANCES
 
 
 def plant_problem(problem: Problem) -> Problem:
@@ -68,12 +64,6 @@ def wind_disturbance(wind: Wind | None) -> Callable[[np.ndarray], np.ndarray]:
     return d
 
 
-def disturbed_functions(model: CraneModel) -> tuple[ca.Function, ca.Function]:
-    """``(model.f_disturbed, model.mass_rhs_disturbed)``: kept for callers of the old place
-    (the physics moved to :mod:`cranectl.model.wind`); use the model's attributes."""
-    return model.f_disturbed, model.mass_rhs_disturbed
-
-
 class Plant:
     """The true crane, advanced one control sample at a time.
 
@@ -110,16 +100,23 @@ class Plant:
         self.sample_time, self.substeps = float(sample_time), int(substeps)
         self.disturbance = disturbance or wind_disturbance(None)
         self.compensated = any(c is not None for c in compensation)
-        f_d = model.f_disturbed
-        nX = 16 if self.compensated else 14
-        X, u = ca.SX.sym("X", nX), ca.SX.sym("u", 2 + len(DISTURBANCES))
-        ps = ca.SX.sym("p", len(PARAMETERS))
-        supply = X[12:14] + (X[14:16] if self.compensated else 0)
-        ode = [f_d(X[:12], supply, ps, u[2:]), u[:2]]
-        if self.compensated:
-            tau = model.drive_torques(X[:12], supply, ps)
+        self.names = names = integrated_names(model, "converter", self.compensated)
+        #: The integrator's input: the reference rates, then the disturbance.
+        self.inputs = Names((*(f"{n}_dot" for n in model.input_names), *model.disturbance_names))
+        X, u = ca.SX.sym("X", len(names)), ca.SX.sym("u", len(self.inputs))
+        ps = ca.SX.sym("p", model.n_p)
+        x, supply = names.take(X, model.state_names), supply_of(model, names, X)
+        rates = self.inputs.take(u, self.inputs.names[: model.nu])
+        ode = [
+            model.f_disturbed(x, supply, ps, self.inputs.take(u, model.disturbance_names)),
+            rates,
+        ]
+        if self.compensated:  # Δf of each converter follows its slip estimate
+            tau = ca.vertsplit(model.drive_torques(x, supply, ps))
+            comp = ca.vertsplit(names.take(X, [f"d{n}" for n in model.input_names]))
             ode += [
-                0 if c is None else c.rate(X[14 + k], tau[k]) for k, c in enumerate(compensation)
+                0 if c is None else c.rate(dk, tk)
+                for c, dk, tk in zip(compensation, comp, tau, strict=True)
             ]
         dt = self.sample_time / self.substeps
         grid = [dt * (k + 1) for k in range(self.substeps)]
@@ -127,21 +124,22 @@ class Plant:
         dae = {"x": X, "u": u, "p": ps, "ode": ca.vertcat(*ode)}
         self._integrator = ca.integrator("plant", method, dae, 0.0, grid, opts)
         self._signals = signals_function(model, X, ps, "converter", self.compensated)
-        self._f_d = f_d
+        self._f_d = model.f_disturbed
         self._times: list[np.ndarray] = []
         self._states: list[np.ndarray] = []
 
     def reset(self, x0: np.ndarray, f0: np.ndarray, t0: float = 0.0) -> None:
         """Start at state ``x0`` with converter references ``f0`` [Hz] at time ``t0``."""
-        X0 = np.concatenate([x0, f0] + ([np.zeros(2)] if self.compensated else []))
+        X0 = np.concatenate([x0, f0] + ([np.zeros(self.model.nu)] if self.compensated else []))
         self.t = float(t0)
         self.X = X0.astype(float)
         self._times, self._states = [np.array([self.t])], [self.X[:, None].copy()]
 
     @property
     def state(self) -> np.ndarray:
-        """The true state ``(x, f)`` now (14,)."""
-        return self.X[:14].copy()
+        """The true state ``(x, f)`` now (:attr:`CraneModel.state_and_inputs`)."""
+        head = self.names.names[: len(self.model.state_and_inputs)]
+        return np.array(self.names.take(self.X, head))
 
     def step(self, rate: np.ndarray) -> np.ndarray:
         """Advance one sample with reference rates ``rate`` [Hz/s], (2,) or (2, substeps).
@@ -166,16 +164,19 @@ class Plant:
         X = np.hstack(self._states)
         n = t.size
         signals_map = self._signals.map("signals_on_grid", "serial", n, [2], [])
-        (y,) = call_with_arrays(signals_map, [X, np.zeros((2, n)), self.p], [0])
-        signals = dict(zip(self.model.output_names, y, strict=True))
-        supply = X[12:14] + (X[14:16] if self.compensated else 0.0)
+        model = self.model
+        (y,) = call_with_arrays(signals_map, [X, np.zeros((model.nu, n)), self.p], [0])
+        signals = dict(zip(model.output_names, y, strict=True))
+        supply = supply_of(model, self.names, X)
         d = self.disturbance(t)
         f_map = self._f_d.map("f_d_on_grid", "serial", n, [2], [])
-        (xdot,) = call_with_arrays(f_map, [X[:12], supply, self.p, d], [0])
-        for k, c in enumerate(energies.COORDINATES):
-            signals[f"{c}_ddot"] = xdot[6 + k]
-        signals["f1"], signals["f2"] = supply
-        signals["f1_ref"], signals["f2_ref"] = X[12:14]
-        for k, name in enumerate(DISTURBANCES):
-            signals[name] = d[k]
+        x = self.names.take(X, model.state_names)
+        (xdot,) = call_with_arrays(f_map, [x, supply, self.p, d], [0])
+        rates = model.state(xdot)
+        for name in model.state_groups["qd"]:  # the accelerations, with the wind
+            signals[name.replace("_dot", "_ddot")] = rates[name]
+        refs = [f"{n}_ref" for n in model.input_names]
+        signals.update(zip(model.input_names, supply, strict=True))
+        signals.update(zip(refs, self.names.take(X, refs), strict=True))
+        signals.update(model.disturbances.view(d).dict())
         return Trajectory(t, signals, {}, "plant")

@@ -43,5 +43,5 @@ class ControlSimulator:
         X = np.hstack([X0[:, None], xf])
         (y,) = call_with_arrays(self._signals, [X, p], [0])
         signals = dict(zip(self.model.output_names, y, strict=True))
-        signals["f1"], signals["f2"] = X[-2:]
+        signals.update(zip(self.model.input_names, self.model.split(X)[1], strict=True))
         return Trajectory(self.t_grid.copy(), signals, {}, "cvodes (control model)")

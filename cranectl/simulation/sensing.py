@@ -19,7 +19,7 @@ from collections import deque
 import casadi as ca
 import numpy as np
 
-from ..model import PARAMETERS, CraneModel
+from ..model import CraneModel
 from ..problem.mpc_schema import Sensors
 
 #: Signals of :func:`measurement_function`, in order; the ``Sensors`` fields of the same names.
@@ -37,14 +37,15 @@ SENSOR_UNITS = ("rad/s", "rad", "rad", "rad", "rad", "N·m", "N·m")
 
 @functools.lru_cache(maxsize=8)
 def measurement_function(model: CraneModel) -> ca.Function:
-    """``h(x[12], f_supply[2], p) -> y[7]`` (:data:`SENSOR_NAMES`)."""
-    x = ca.SX.sym("x", 12)
-    fs = ca.SX.sym("f_supply", 2)
-    p = ca.SX.sym("p", len(PARAMETERS))
-    i1 = p[PARAMETERS.index("i1")]
-    sway = model.sway(x, p)
-    tau = model.drive_torques(x, fs, p)
-    y = ca.vertcat(i1 * x[6], x[2], x[1], sway[0], sway[1], tau[0], tau[1])
+    """``h(x, f_supply, p) -> y[7]`` (:data:`SENSOR_NAMES`)."""
+    x, fs, p = (
+        ca.SX.sym(n, k) for n, k in (("x", model.nx), ("f_supply", model.nu), ("p", model.n_p))
+    )
+    s, sway, tau = model.state(x), model.sway_signals(x, p), model.torques(x, fs, p)
+    y = ca.vertcat(
+        model.params(p).i1 * s.alpha_dot, s.phi, s.beta, sway["nu_r"], sway["nu_t"],
+        tau["M1"], tau["M2"],
+    )  # fmt: skip
     return ca.Function("h", [x, fs, p], [y], ["x", "f_supply", "p"], ["y"])
 
 

@@ -93,22 +93,22 @@ def _ei_equations(x: np.ndarray, zeta: float, vtol: float) -> np.ndarray:
     return np.array([abs(z1) - vtol, slope, z_lo.real, z_lo.imag, z_hi.real, z_hi.imag])
 
 
-def _newton(x: np.ndarray, zeta: float, vtol: float) -> np.ndarray | None:
+def _newton(v: np.ndarray, zeta: float, vtol: float) -> np.ndarray | None:
     """Newton's method on :func:`_ei_equations`, central-difference Jacobian (None: failed)."""
     with np.errstate(all="ignore"):
         for _ in range(30):
-            f = _ei_equations(x, zeta, vtol)
-            if np.max(np.abs(f)) < 1e-13 and 0 < x[4] < 1 < x[5] and 0 < x[2] < x[3]:
-                return x
-            h = 1e-6 * np.eye(len(x))
-            f_plus = [_ei_equations(x + d, zeta, vtol) for d in h]
-            f_minus = [_ei_equations(x - d, zeta, vtol) for d in h]
+            f = _ei_equations(v, zeta, vtol)
+            if np.max(np.abs(f)) < 1e-13 and 0 < v[4] < 1 < v[5] and 0 < v[2] < v[3]:
+                return v
+            h = 1e-6 * np.eye(len(v))
+            f_plus = [_ei_equations(v + d, zeta, vtol) for d in h]
+            f_minus = [_ei_equations(v - d, zeta, vtol) for d in h]
             jac = (np.array(f_plus) - np.array(f_minus)).T / 2e-6
             try:
-                x = x - np.linalg.solve(jac, f)
+                v = v - np.linalg.solve(jac, f)
             except np.linalg.LinAlgError:
                 break
-            if not np.all(np.isfinite(x)):
+            if not np.all(np.isfinite(v)):
                 break
     return None
 
@@ -149,13 +149,13 @@ def ei(omega: float, zeta: float = 0.0, vtol: float = 0.05) -> Shaper:
             "ei", np.array([0.0, T_d / 2, T_d]), np.array([1 + vtol, 2 * (1 - vtol), 1 + vtol]) / 4
         )
     phi = math.acos(-(1 - vtol) / (1 + vtol))  # undamped zeros: cos(π r) = −(1−V)/(1+V)
-    x = np.array([(1 + vtol) / 4, (1 + vtol) / 4, math.pi, 2 * math.pi, phi / math.pi, 0.0])
-    x[5] = 2 - x[4]
+    v = np.array([(1 + vtol) / 4, (1 + vtol) / 4, math.pi, 2 * math.pi, phi / math.pi, 0.0])
+    v[5] = 2 - v[4]
     for z in np.linspace(0.0, zeta, math.ceil(zeta / 0.05) + 1)[1:]:
-        x = _newton(x, float(z), vtol)
-        if x is None:
+        v = _newton(v, float(z), vtol)
+        if v is None:
             raise RuntimeError(f"EI shaper (zeta={zeta}, vtol={vtol}): no solution at zeta={z:.3g}")
-    a1, a3, t2, t3 = x[:4]
+    a1, a3, t2, t3 = v[:4]
     return Shaper("ei", np.array([0.0, t2, t3]) / omega, np.array([a1, 1 - a1 - a3, a3]))
 
 

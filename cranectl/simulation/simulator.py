@@ -18,12 +18,28 @@ import numpy as np
 
 from ..compiled import JIT_OPTIONS, compiled
 from ..errors import IntegrationError, ProblemError
-from ..model import CraneModel
+from ..model import CraneModel, Names
 from ..model.drives import SlipCompensation
 from .programs import SupplyProgram, TorqueProgram
 from .trajectory import Trajectory
 
 INTEGRATORS = ("idas", "cvodes")
+
+
+def integrated_names(model: CraneModel, drive: str = "converter", compensated: bool = False):
+    """The layout of the integrated state ``X``: the model state, then (converter drive)
+    the references ``f1_ref, f2_ref`` and, with slip compensation, ``df1, df2``."""
+    refs = tuple(f"{n}_ref" for n in model.input_names) if drive == "converter" else ()
+    comp = tuple(f"d{n}" for n in model.input_names) if compensated else ()
+    return Names((*model.state_names, *refs, *comp), model.state_groups, "integrated state")
+
+
+def supply_of(model: CraneModel, names: Names, X):
+    """The supply frequencies ``f_ref + Δf`` of an integrated state (numpy or CasADi)."""
+    refs = [f"{n}_ref" for n in model.input_names]
+    comp = [f"d{n}" for n in model.input_names]
+    supply = names.take(X, refs)
+    return supply + names.take(X, comp) if comp[0] in names else supply
 
 
 class Simulator:
@@ -78,24 +94,25 @@ class Simulator:
         self.drive = drive
         self.compensation = tuple(compensation)
         self.compensated = drive == "converter" and any(c is not None for c in compensation)
-        p = ca.SX.sym("p", len(model.parameter_names))
-        w = ca.SX.sym("w", 2)
-        if drive == "converter" and self.compensated:
-            X = ca.SX.sym("X", 16)  # (x, f_ref, Δf)
-            supply = X[12:14] + X[14:16]
-            tau = model.drive_torques(X[:12], supply, p)
-            rates = [
-                0 if c is None else c.rate(X[14 + k], tau[k]) for k, c in enumerate(compensation)
-            ]  # noqa: E501
-            ode = ca.vertcat(model.f(X[:12], supply, p), w, *rates)
-        elif drive == "converter":
-            X = ca.SX.sym("X", 14)
-            ode = ca.vertcat(model.f(X[:12], X[12:], p), w)
-        elif drive == "torque":
-            X = ca.SX.sym("X", 12)
+        if drive not in ("converter", "torque"):
+            raise ValueError(f"unknown drive {drive!r}")
+        p, w = ca.SX.sym("p", model.n_p), ca.SX.sym("w", model.nu)
+        self.names = names = integrated_names(model, drive, self.compensated)
+        X = ca.SX.sym("X", len(names))
+        x = names.take(X, model.state_names)
+        if drive == "torque":
             ode = model.f_torque(X, w, p)
         else:
-            raise ValueError(f"unknown drive {drive!r}")
+            supply = supply_of(model, names, X)
+            ode = [model.f(x, supply, p), w]
+            if self.compensated:  # Δf of each converter follows its slip estimate
+                tau = ca.vertsplit(model.drive_torques(x, supply, p))
+                comp = ca.vertsplit(names.take(X, [f"d{n}" for n in model.input_names]))
+                ode += [
+                    0 if c is None else c.rate(dk, tk)
+                    for c, dk, tk in zip(compensation, comp, tau, strict=True)
+                ]  # noqa: E501
+            ode = ca.vertcat(*ode)
         # Time-normalised copy (one interval of length h as [0, 1]) for locating failures.
         h = ca.SX.sym("h")
         self._unit_dae = {"x": X, "u": w, "p": ca.vertcat(p, h), "ode": h * ode}
@@ -145,8 +162,10 @@ class Simulator:
         (y,) = call_with_arrays(self._signals, [X, tau, p], [0])
         signals = dict(zip(self.model.output_names, y, strict=True))
         if converter:
-            signals["f1"], signals["f2"] = X[12:14] + (X[14:16] if self.compensated else 0.0)
-            signals["f1_ref"], signals["f2_ref"] = X[12:14]
+            refs = [f"{n}_ref" for n in self.model.input_names]
+            supply = supply_of(self.model, self.names, X)
+            signals.update(zip(self.model.input_names, supply, strict=True))
+            signals.update(zip(refs, self.names.take(X, refs), strict=True))
         else:
             signals["f1"], signals["f2"] = np.full((2, n), np.nan)
         stats = {"wall_time_s": wall, **integrator_stats}
@@ -154,17 +173,19 @@ class Simulator:
 
     def _check_domain(self, X: np.ndarray) -> None:
         """Finite state, positive rope length and load radius at every output time."""
-        bad = ~np.all(np.isfinite(X), axis=0) | (X[5] <= 0) | (X[4] <= 0)
+        s = self.model.state(X)
+        bad = ~np.all(np.isfinite(X), axis=0) | (s.u <= 0) | (s.x <= 0)
         if bad.any():
             k = int(np.argmax(bad))
             what = "the state became non-finite"
-            if np.isfinite(X[5, k]) and X[5, k] <= 0:
+            if np.isfinite(s.u[k]) and s.u[k] <= 0:
                 what = "the rope length u reached zero (the load hit the boom tip)"
-            elif np.isfinite(X[4, k]) and X[4, k] <= 0:
+            elif np.isfinite(s.x[k]) and s.x[k] <= 0:
                 what = "the load radius x reached zero (the load passed the slewing axis)"
+            last = self.names.take(X[:, max(k - 1, 0)], self.model.state_names)
             raise IntegrationError(
                 f"{what} at t = {self.t_grid[k]:.4g} s; last valid state at "
-                f"t = {self.t_grid[max(k - 1, 0)]:.4g} s: {_state_text(X[:12, max(k - 1, 0)])}. "
+                f"t = {self.t_grid[max(k - 1, 0)]:.4g} s: {_state_text(self.model, last)}. "
                 "Check the initial rope length (initial.u0), the commanded hoisting and the "
                 "run time"
             )
@@ -180,7 +201,8 @@ class Simulator:
             except RuntimeError:
                 return IntegrationError(
                     f"{self.method.upper()} failed between t = {t0:.4g} s and {t1:.4g} s "
-                    f"({_last_line(text)}); state at t = {t0:.4g} s: {_state_text(X[:12])}. "
+                    f"({_last_line(text)}); state at t = {t0:.4g} s: "
+                    f"{_state_text(self.model, self.names.take(X, self.model.state_names))}. "
                     "Look at simulation.rtol/atol (too tight for the state scale?), the initial "
                     "state, and the stiffnesses C1, C2 and dampings b1, b2 (a very stiff, "
                     "undamped link needs tiny steps)"
@@ -197,13 +219,11 @@ def signals_function(model: CraneModel, X, p, drive: str, compensated: bool) -> 
     expression with common subexpressions eliminated (1743 -> about 1400 instructions
     for the paper's model), so the grid costs one mapped call instead of two.
     """
-    tau_in = ca.SX.sym("tau", 2)
-    if drive == "converter":
-        supply = X[12:14] + (X[14:16] if compensated else 0)
-        tau = model.drive_torques(X[:12], supply, p)
-    else:
-        tau = tau_in
-    y = ca.cse(model.outputs(X[:12], tau, p))
+    tau_in = ca.SX.sym("tau", len(model.torque_names))
+    names = integrated_names(model, drive, compensated)
+    x = names.take(X, model.state_names)
+    tau = model.drive_torques(x, supply_of(model, names, X), p) if drive == "converter" else tau_in
+    y = ca.cse(model.outputs(x, tau, p))
     return ca.Function("signals", [X, tau_in, p], [y], ["X", "tau", "p"], ["y"])
 
 
@@ -251,6 +271,7 @@ def _last_line(text: str) -> str:
     return lines[-1] if lines else "no message"
 
 
-def _state_text(x: np.ndarray) -> str:
-    names = ("alpha", "beta", "phi", "psi", "x", "u")
-    return ", ".join(f"{n}={v:.4g}" for n, v in zip(names, x[:6], strict=True))
+def _state_text(model: CraneModel, x: np.ndarray) -> str:
+    q = model.state(x).q
+    names = [model.state_names[k] for k in model.indices(["q"])]
+    return ", ".join(f"{n}={v:.4g}" for n, v in zip(names, q, strict=True))

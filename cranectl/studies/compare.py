@@ -173,13 +173,14 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
             "is 'cycle'; compare covers 'startup' and 'braking' (a rest-to-rest cycle has no "
             "direct-on-line or single-ramp counterpart): use cranectl optimize",
         )
-    result = Optimizer(problem, verbose=verbose, compile=compile).solve()
+    setup = bind(problem)  # once: the optimiser, the baselines and the robust OCP share it
+    result = Optimizer(setup, verbose=verbose, compile=compile).solve()
     T = result.final_time  # the solved manoeuvre time (problem.optimal.final_time: its bound)
-    trajectories, metrics, mode, left_out = run_baselines(bind(problem), result.trajectory.t, T)
+    trajectories, metrics, mode, left_out = run_baselines(setup, result.trajectory.t, T)
     trajectories["optimal"], metrics["optimal"] = result.trajectory, result.metrics
     if problem.optimal.robust is not None:
         robust = RobustOptimizer(
-            problem, verbose=verbose, compile=compile, nominal=result.solution
+            setup, verbose=verbose, compile=compile, nominal=result.solution
         ).solve()
         trajectories["robust_optimal"] = robust.trajectory
         metrics["robust_optimal"] = robust.metrics

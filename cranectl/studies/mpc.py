@@ -19,11 +19,12 @@ import numpy as np
 
 from ..analysis.metrics import CALM_SWAY, compute_metrics
 from ..control.loop import ClosedLoop, make_plant, run_closed_loop
+from ..control.ocp import REFERENCES
 from ..control.reference import hold_reference, operator_reference, optimal_reference
 from ..control.rti_loop import run_rti_loop
 from ..errors import ProblemError
 from ..optimal import Optimizer
-from ..problem import Problem, bind
+from ..problem import Problem, Setup, bind
 from ..simulation import shapers
 from ..simulation import strategies as registry
 from ..simulation.baselines import baseline_strategies, design_mode
@@ -40,10 +41,11 @@ def shaper_keys() -> tuple[str, ...]:
     return tuple(k for k in keys if registry.spec(k).family == "shaper" and not registry.is_twin(k))
 
 
-def open_loop(problem: Problem, f_of_t, x0=None) -> Trajectory:
-    """The disturbed plant under converter references ``f_of_t(t) -> (2, n)`` [Hz]."""
+def open_loop(problem: Problem, f_of_t, x0=None, true: Setup | None = None) -> Trajectory:
+    """The disturbed plant under converter references ``f_of_t(t) -> (2, n)`` [Hz]
+    (``true``: the plant's crane bound already)."""
     settings = problem.mpc
-    plant, x_true0 = make_plant(problem, int(settings.substeps))
+    plant, x_true0 = make_plant(problem, int(settings.substeps), true)
     K = int(round(settings.t_end / settings.sample_time))
     dt = settings.sample_time / settings.substeps
     t = np.arange(K * int(settings.substeps) + 1) * dt
@@ -60,13 +62,13 @@ def _interp(t_src, f_src):
     return lambda t: np.vstack([np.interp(t, t_src, row) for row in f_src])
 
 
-def _startup_baselines(problem: Problem, progress) -> tuple[dict, object, float]:
+def _startup_baselines(setup: Setup, progress) -> tuple[dict, object, float]:
     """The optimal start-up (nominal model) and the best shaper, as reference functions."""
     progress("solving the open-loop optimal start-up on the nominal model ...")
-    result = Optimizer(problem, verbose=False).solve()
+    problem = setup.problem
+    result = Optimizer(setup, verbose=False).solve()
     tr, T = result.trajectory, result.final_time
     optimal = _interp(tr.t, np.vstack([tr["f1"], tr["f2"]]))
-    setup = bind(problem)
     grid = output_grid(problem, problem.mpc.t_end)
     mode = design_mode(setup, grid, T)
     best, best_sway = None, math.inf
@@ -89,9 +91,9 @@ def _nominal_sway(setup, grid, f, T) -> float:
     return compute_metrics(tr, hold_start=T)["residual_sway_rad"] or math.inf
 
 
-def _operator_baselines(problem: Problem, reference) -> dict:
+def _operator_baselines(setup: Setup, reference) -> dict:
     """The joystick's speeds as converter ramps, raw and ZV-shaped."""
-    setup = bind(problem)
+    problem = setup.problem
     lim = problem.optimal.limits
     from ..model import equilibrium
 
@@ -99,9 +101,11 @@ def _operator_baselines(problem: Problem, reference) -> dict:
         setup.model, setup.p, problem.initial.u0, setup.rated_frequencies
     )
     t = np.arange(0, problem.mpc.t_end + 1e-9, 0.01)
-    v = reference.at(t)
-    f1 = v[0] / rated.x[8] * setup.rated_frequencies[0]
-    f2 = setup.f0[1] + v[1] / rated.x[11] * (setup.rated_frequencies[1] - setup.f0[1])
+    speeds = dict(zip(REFERENCES, reference.at(t), strict=True))
+    steady, model = setup.model.state(rated.x), setup.model
+    f_n, f_0 = model.input(setup.rated_frequencies), model.input(setup.f0)
+    f1 = speeds["phi_dot"] / steady.phi_dot * f_n.f1
+    f2 = f_0.f2 + speeds["u_dot"] / steady.u_dot * (f_n.f2 - f_0.f2)
     raw = np.vstack(
         [_rate_limited(t, f1, lim.frequency_rate), _rate_limited(t, f2, lim.frequency_rate)]
     )
@@ -110,12 +114,12 @@ def _operator_baselines(problem: Problem, reference) -> dict:
     return {"open_loop": _interp(t, raw), "zv": _interp(t, np.vstack([zv, raw[1]]))}
 
 
-def _rate_limited(t, f, rate):
-    out = np.empty_like(f)
-    out[0] = f[0]
+def _rate_limited(t, target, rate):
+    out = np.empty_like(target)
+    out[0] = target[0]
     for k in range(1, len(t)):
         step = rate * (t[k] - t[k - 1])
-        out[k] = out[k - 1] + np.clip(f[k] - out[k - 1], -step, step)
+        out[k] = out[k - 1] + np.clip(target[k] - out[k - 1], -step, step)
     return out
 
 
@@ -127,24 +131,26 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
     setup = bind(problem)
     T = None
     if settings.track == "optimal":
-        baselines, reference, T = _startup_baselines(problem, progress)
+        baselines, reference, T = _startup_baselines(setup, progress)
     elif settings.track == "operator":
         reference = operator_reference(settings.operator, settings.t_end)
-        baselines = _operator_baselines(problem, reference)
+        baselines = _operator_baselines(setup, reference)
     else:
-        reference = hold_reference(setup.X_init)
+        reference = hold_reference(setup.model, setup.X_init)
         f0 = setup.f0
         baselines = {"open_loop": lambda t: np.tile(f0[:, None], (1, np.size(t)))}
+    true = bind(plant_problem(problem))  # the plant's crane, bound once like the model's
     progress("closed loop ...")
     start = time.perf_counter()
-    run = run_rti_loop if settings.solver == "rti" else run_closed_loop
-    loop = run(problem, reference, realtime=realtime)
+    if settings.solver == "rti":
+        loop = run_rti_loop(problem, reference, realtime=realtime)
+    else:
+        loop = run_closed_loop(setup, reference, realtime=realtime, true=true)
     wall = time.perf_counter() - start
-    true = bind(plant_problem(problem))
     trajectories = {"closed_loop": with_steady(loop.trajectory, true)}
     for key, f_of_t in baselines.items():
         progress(f"open loop: {key} ...")
-        trajectories[key] = with_steady(open_loop(problem, f_of_t), true)
+        trajectories[key] = with_steady(open_loop(problem, f_of_t, true=true), true)
     metrics = {
         key: {**compute_metrics(tr, hold_start=T), **scenario_metrics(problem, tr, reference)}
         for key, tr in trajectories.items()

@@ -83,12 +83,14 @@ def _csv(columns: dict[str, np.ndarray]) -> str:
 
 def estimates_csv(loop) -> str:
     """``estimates.csv``: the EKF's state, disturbance and standard deviations per sample."""
-    from ..model import STATES
+    from ..model import ModelOptions, build_model
 
+    model = build_model(ModelOptions())  # the layout only: every model option shares it
     cols = {"t [s]": loop.t}
-    cols.update({f"{n}_hat": loop.estimates["x"][k] for k, n in enumerate(STATES)})
-    for k, n in enumerate(("F_r_hat [N]", "F_t_hat [N]", "M_d_hat [N·m]")):
-        cols[n] = loop.estimates["d"][k]
+    cols.update({f"{n}_hat": v for n, v in model.state(loop.estimates["x"]).dict().items()})
+    units = {"F_r": "N", "F_t": "N", "M_d": "N·m"}
+    for n, v in model.disturbance(loop.estimates["d"]).dict().items():
+        cols[f"{n}_hat [{units[n]}]"] = v
     cols.update(
         {f"std_z{k}": loop.estimates["std"][k] for k in range(loop.estimates["std"].shape[0])}
     )

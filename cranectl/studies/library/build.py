@@ -167,9 +167,11 @@ class Frontier:
         centre = np.array([(n - 1) / 2 for n in self.shape[:-1]])
         seeds = []
         for k in range(self.shape[-1]):
-            mine = [p for p in self.waiting if p[-1] == k]
+            mine = [pt for pt in self.waiting if pt[-1] == k]
             if mine:
-                seeds.append(min(mine, key=lambda p: (np.sum((np.array(p[:-1]) - centre) ** 2), p)))
+                seeds.append(
+                    min(mine, key=lambda pt: (np.sum((np.array(pt[:-1]) - centre) ** 2), pt))
+                )
         return self._take(seeds)
 
     def after(self, index: tuple[int, ...]) -> list[tuple[int, ...]]:
