@@ -253,10 +253,8 @@ def crane_subscripts_in(package: Path) -> dict[str, list[str]]:
 def test_no_integer_subscript_of_a_crane_vector():
     """Outside ``model/`` a crane vector is read by name, not by position (issue #19)."""
     found = crane_subscripts_in(PACKAGE)
-    counts = {module: len(hits) for module, hits in found.items()}
-    assert counts == _NOT_YET_NAMED, "\n".join(
-        f"{m}: {h}" for m, h in found.items() if counts[m] != _NOT_YET_NAMED.get(m)
-    )
+    assert not found, "crane vectors indexed by position (use model.state(x).name, "
+    "model.index(name), a Names layout):\n" + "\n".join(f"{m}: {h}" for m, h in found.items())
 
 
 def test_the_subscript_check_sees_a_planted_index():
@@ -266,6 +264,9 @@ def test_the_subscript_check_sees_a_planted_index():
     assert crane_subscripts(named) == []
 
 
-#: Modules still indexing crane vectors by position while issue #19 is under way, with
-#: their counts: the check fails if one grows, and must be updated when one shrinks.
-_NOT_YET_NAMED: dict[str, int] = {}
+def test_the_subscript_check_walks_every_layer_but_the_owners(tmp_path):
+    """A planted index in optimal/ is found; the same line in model/ (the owner) is not."""
+    for layer in ("optimal", "model", "transcription"):
+        (tmp_path / layer).mkdir()
+        (tmp_path / layer / "planted.py").write_text("def f(X):\n    return X[12:14]\n")
+    assert crane_subscripts_in(tmp_path) == {"optimal/planted.py": ["2: X[12:14]"]}
