@@ -115,17 +115,18 @@ def ocp_state_names(model: ControlModel) -> tuple[str, ...]:
     return (*model.state_names, "f1", "f2", "peak_elastic_torque")
 
 
-def build_control_ocp(problem: Problem) -> ControlCraneOCP:
+def build_control_ocp(problem: Problem | Setup) -> ControlCraneOCP:
     """State the problem file's OCP on the control model (see the module docstring)."""
     # Long: it lists the statement's fields in one OCP(...) call, as build_crane_ocp does.
-    opt = settings(problem)
+    opt = settings(problem.problem if isinstance(problem, Setup) else problem)
     if opt.free_final_time:
         raise ProblemError(
             "optimal.model",
             "is 'control', which states the manoeuvre with a fixed final time; a free final "
             "time needs optimal.model: full",
         )
-    setup = bind(problem)
+    setup = problem if isinstance(problem, Setup) else bind(problem)
+    problem = setup.problem
     model = build_control_model(problem.model)
     P = numeric_parameters(setup)
     X, w, Ps = ca.SX.sym("X", _NX + 3), ca.SX.sym("w", 2), ca.SX.sym("P", P.size)

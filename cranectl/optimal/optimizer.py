@@ -169,7 +169,7 @@ class Optimizer:
 def state_ocp(setup: Setup) -> CraneOCP:
     """The problem's OCP on the model ``optimal.model`` names (full or control)."""
     if settings(setup.problem).model == "control":
-        return build_control_ocp(setup.problem)
+        return build_control_ocp(setup)
     return build_crane_ocp(setup)
 
 
