@@ -24,7 +24,8 @@ def _problem(*overrides: str):
 
 
 def _loop(problem, **kw):
-    return run_rti_loop(problem, hold_reference(bind(problem).X_init), realtime=False, **kw)
+    setup = bind(problem)
+    return run_rti_loop(problem, hold_reference(setup.model, setup.X_init), realtime=False, **kw)
 
 
 def test_a_forced_failure_applies_the_shifted_plan_and_runs_are_deterministic():
