@@ -63,6 +63,19 @@ def test_state_maps_are_inverse_on_the_slow_manifold(startup, control):
     assert xf[7] * c.r == pytest.approx(c.n * xf[11], rel=1e-12)  # rigid rope: n u̇ = r β̇
 
 
+def test_protocol_signals_by_name(startup, control):
+    """Slip ratios, elastic torques and the (identity) OCP coordinates of the protocol."""
+    x = np.array(control.from_full(startup.x0, startup.p)).ravel()
+    y = control.output(np.array(control.outputs(x, startup.f0, startup.p)).ravel())
+    slip = np.array(control.slip_ratios(x, startup.f0, startup.p)).ravel()
+    np.testing.assert_array_equal(slip, [y.slip1, y.slip2])
+    M_el = np.array(control.elastic_torques(x, startup.p)).ravel()
+    np.testing.assert_allclose(M_el, [y.M_el1, y.M_el2], rtol=1e-14)
+    coords = control.coordinates(startup.p)
+    np.testing.assert_array_equal(coords.to_model(x), x)
+    assert coords.scale(x)[control.index("x")] == pytest.approx(x[control.index("x")])
+
+
 def test_rows_are_the_full_models_mass_matrix_form(startup, control):
     """E ẋ = F of the control model is the full model's rows (φ, ψ, x), wind included."""
     rng = np.random.default_rng(3)

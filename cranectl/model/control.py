@@ -98,6 +98,10 @@ class ControlModel(NamedLayout):
         rope, as in the paper's initial state, stretches within ~1 ms).
     jacobian : casadi.Function
         ``(x, f_s, p) -> ∂f/∂x`` (its eigenvalues choose the RK4 step).
+    slip_ratios : casadi.Function
+        ``(x, f_s, p) -> (δ₁, δ₂)``, slip speed over critical slip speed of both motors.
+    elastic_torques : casadi.Function
+        ``(x, p) -> (M_el1, M_el2)``: ``C₁(φ − α)`` and the static rope torque ``m g r/n``.
     """
 
     kind = "control"
@@ -121,6 +125,8 @@ class ControlModel(NamedLayout):
         self._functions(x, fs, p, d, q, qd, tau, slip, M, rhs)
         energy = _full_signals(options, ps, p)(q, qd, tau, p)[3][1]
         self.energy = ca.Function("energy", [x, p], [energy], ["x", "p"], ["E"])
+        M_el = ca.vertcat(ps["C1"] * (x[1] - x[0]), ps["m"] * ps["g"] * ps["r"] / ps["n"])
+        self.elastic_torques = ca.Function("elastic_torques", [x, p], [M_el], ["x", "p"], ["M_el"])
         qf = ca.vertcat(q, qd)
         self.to_full = ca.Function("to_full", [x, fs, p], [qf], ["x", "f_supply", "p"], ["x_full"])
         xf = ca.SX.sym("x_full", len(FULL_STATES))
@@ -130,6 +136,10 @@ class ControlModel(NamedLayout):
         s0 = ps["m"] * ps["g"] / (ps["n"] * ps["C2"])
         xc = ca.vertcat(xf[keep[:4]], (ps["r"] * xf[1] + s0) / ps["n"], xf[keep[5:]])
         self.from_full = ca.Function("from_full", [xf, p], [xc], ["x_full", "p"], ["x_control"])
+
+    def coordinates(self, p) -> IdentityCoordinates:
+        """The coordinates an OCP works in: the state itself (:class:`IdentityCoordinates`)."""
+        return IdentityCoordinates(self)
 
     def _functions(self, x, fs, p, d, q, qd, tau, slip, M, rhs) -> None:
         """f, mass_rhs (plain and disturbed), drive torques, sway, outputs, powers."""
@@ -153,6 +163,7 @@ class ControlModel(NamedLayout):
             [*names, "d"], ["E", "F"],
         )  # fmt: skip
         self.drive_torques = ca.Function("drive_torques", [x, fs, p], [tau], names, ["tau"])
+        self.slip_ratios = ca.Function("slip_ratios", [x, fs, p], [slip], names, ["slip"])
         self.jacobian = ca.Function("jacobian", [x, fs, p], [ca.jacobian(xdot, x)], names, ["A"])
         ps = {name: p[k] for k, name in enumerate(PARAMETERS)}
         sway, R, power, y_full = _full_signals(self.options, ps, p)(q, qd, tau, p)
@@ -169,6 +180,37 @@ class ControlModel(NamedLayout):
             y_full[0], tau * ca.vertcat(qd[0], qd[1]), y_full[1],
         )  # fmt: skip
         self.outputs = ca.Function("outputs", [x, fs, p], [y], names, ["y"])
+
+
+class IdentityCoordinates:
+    """The control model's OCP coordinates: its own state (the rope is rigid, nothing to
+    re-coordinate); the interface of the full model's rope-stretch coordinates."""
+
+    #: Typical magnitudes of the states (variable scaling).
+    TYPICAL = {"alpha": 1.0, "phi": 1.0, "psi": 1.0, "x": 10.0, "u": 10.0}
+
+    def __init__(self, model: ControlModel):
+        self.model, self.names = model, model.states
+
+    def to_model(self, Y):
+        """``X = Y``."""
+        return Y
+
+    def from_model(self, X):
+        """``Y = X``."""
+        return X
+
+    def jacobian(self) -> np.ndarray:
+        """``∂X/∂Y = I``."""
+        return np.eye(self.model.nx)
+
+    def scale(self, x0: np.ndarray) -> np.ndarray:
+        """Typical magnitudes near ``x0`` (load radius and rope length: their values)."""
+        s = np.array([self.TYPICAL.get(n, 0.1) for n in self.model.state_names])
+        for name in ("x", "u"):
+            k = self.model.index(name)
+            s[k] = max(s[k], abs(float(np.asarray(x0)[k])))
+        return s
 
 
 def _kinematics(x, fs, ps):
