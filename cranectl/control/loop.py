@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -58,6 +59,14 @@ class ClosedLoop:
     overruns: list[int] = field(default_factory=list)
     #: Wall time of each sample's preparation [s] (the real-time iteration's; else ``None``).
     preparation_s: np.ndarray | None = None
+
+
+def late_step(w, record: StepRecord, realtime: bool, reject):
+    """An overrunning step: in real time the shifted plan ``reject()`` is applied instead of
+    ``w`` and the step is recorded as a fallback (unless it already was one)."""
+    if realtime and not record.fallback:
+        return reject(), StepRecord(**{**record.__dict__, "fallback": True})
+    return w, record
 
 
 def make_plant(
@@ -132,9 +141,7 @@ def run_closed_loop(
         elapsed = time.perf_counter() - start
         if elapsed > Ts:
             overruns.append(k)
-            if realtime and not record.fallback:
-                w = mpc.reject(t, previous)
-                record = StepRecord(**{**record.__dict__, "fallback": True})
+            w, record = late_step(w, record, realtime, partial(mpc.reject, t, previous))
         values = (x_hat, d_hat, np.sqrt(np.diag(est.P)) * ekf.scale, y, w, f.copy(), elapsed)
         for key, v in zip(rec, values, strict=True):
             rec[key].append(v)

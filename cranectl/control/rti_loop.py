@@ -19,7 +19,7 @@ from ..model.control import build_control_model
 from ..problem import Problem, bind
 from ..simulation.sensing import SensorNoise, measurement_function
 from .estimator_control import ControlEkf, initial_std
-from .loop import ClosedLoop, make_plant
+from .loop import ClosedLoop, late_step, make_plant
 from .mpc import StepRecord
 from .ocp import horizon_of
 from .reference import Reference
@@ -71,9 +71,7 @@ def run_rti_loop(
         elapsed = time.perf_counter() - start
         if elapsed > Ts:
             overruns.append(k)
-            if realtime and not record.fallback:
-                w = mpc.reject()
-                record = StepRecord(**{**record.__dict__, "fallback": True})
+            w, record = late_step(w, record, realtime, mpc.reject)
         x_full = np.asarray(model.to_full(x_hat, f, ctrl.p)).ravel()
         values = (x_full, d_hat, ekf.std(est), y, w, f.copy(), elapsed, mpc.preparation_s)
         for key, v in zip(rec, values, strict=True):
