@@ -1,4 +1,4 @@
-"""The control model (cranectl.model.control) against the full model and its own physics.
+"""The control model (cranectl.model.reduced) against the full model and its own physics.
 
 Tolerances are stated per case, about 1.5-2x what the reduction costs on this crane
 (measured by ``cranectl check`` and the same runs: ramp start-up 0.040 / 0.060 mrad and
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from cranectl.model import drives, equilibrium
-from cranectl.model.control import build_control_model, steady_motion
 from cranectl.model.modes import SwayMode
 from cranectl.model.quasistatic import slewing_slip
+from cranectl.model.reduced import build_reduced_model, steady_motion
 from cranectl.problem import bind, load_problem
 from cranectl.simulation import SupplyProgram
 from cranectl.simulation.baselines import baseline_strategies
@@ -33,7 +33,7 @@ def startup():
 
 @pytest.fixture(scope="module")
 def control(startup):
-    return build_control_model(startup.problem.model)
+    return build_reduced_model(startup.problem.model)
 
 
 def test_slewing_balance_is_solved_on_the_stable_branch(startup):

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from cranectl.errors import ProblemError
-from cranectl.model.control import steady_motion
+from cranectl.model.reduced import steady_motion
 from cranectl.optimal import Optimizer, parameters
 from cranectl.optimal.control_statement import build_control_ocp, largest_eigenvalue
 from cranectl.problem import bind, load_problem

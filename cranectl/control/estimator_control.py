@@ -1,6 +1,6 @@
 r"""Extended Kalman filter on the control model: its state and the disturbance.
 
-The filter's state is ``z = (x, d)``: the control model's state (:mod:`cranectl.model.control`,
+The filter's state is ``z = (x, d)``: the control model's state (:mod:`cranectl.model.reduced`,
 8 slow states; the rope is rigid, so the stretch that made the full model's covariance
 singular is not a state) and the wind ``d = (F_r, F_t, M_d)`` as a random walk (offset-free
 control). The converter references ``f`` are the controller's own commands, known, and ramp

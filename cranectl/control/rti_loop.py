@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from ..model.control import build_control_model
+from ..model.reduced import build_reduced_model
 from ..problem import Problem, bind
 from ..simulation.sensing import SensorNoise, measurement_function
 from .estimator_control import ControlEkf, initial_std
@@ -38,7 +38,7 @@ def run_rti_loop(
     """The closed loop of the module docstring (arguments as :func:`.loop.run_closed_loop`)."""
     # Long: the loop of the module docstring, with its records, reads best in one piece.
     settings, ctrl = problem.mpc, bind(problem)
-    model = build_control_model(problem.model)
+    model = build_reduced_model(problem.model)
     Ts, K = settings.sample_time, int(round(settings.t_end / settings.sample_time))
     plant, x_true0 = make_plant(problem, int(settings.substeps))
     plant.reset(x_true0, ctrl.f0)

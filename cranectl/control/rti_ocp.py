@@ -1,6 +1,6 @@
 r"""The MPC's horizon OCP on the control model, as least squares for the real-time iteration.
 
-The state is the control model's (:mod:`cranectl.model.control`) with the converter
+The state is the control model's (:mod:`cranectl.model.reduced`) with the converter
 references and the time since the horizon's start, ``Y = (x, f₁, f₂, τ)``, ``τ̇ = 1``; the
 controls are the reference rates ``w = ḟ`` and one slack ``σ ≥ 0`` softening the path rows.
 The disturbance estimate ``d = (F_r, F_t, M_d)`` is held over the horizon (``ẋ =

@@ -1,7 +1,7 @@
 r"""The crane OCP stated on the control model (``optimal.model: control``).
 
 The same problem as :mod:`.statement` (the same parameter vector ``P``, limits, cost and
-end equilibrium), on the 8-state control model (:mod:`cranectl.model.control`) instead of
+end equilibrium), on the 8-state control model (:mod:`cranectl.model.reduced`) instead of
 the full model. The OCP state is ``X = (x, f₁, f₂, M̂)``: the control state, the converter
 references and the peak elastic torque of the min-max; the control is ``w = ḟ``. The
 dynamics are an explicit ODE, not stiff (largest |λ| ≈ 1.3–1.6 1/s along a start-up), so
@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ProblemError
-from ..model.control import ControlModel, build_control_model
+from ..model.reduced import ReducedModel, build_reduced_model
 from ..problem import Problem, Setup, bind
 from ..transcription import OCP, Collocation, ControlRate, Guess, OCPResult
 from . import parameters
@@ -74,7 +74,7 @@ class ControlCraneOCP:
     settings: object
     method: Collocation
     row_names: dict[str, tuple[str, ...]]
-    model: ControlModel
+    model: ReducedModel
     fields: Fields
     ocp_model = "control"
 
@@ -110,7 +110,7 @@ class ControlCraneOCP:
         return dict(zip(self.model.state_names, np.asarray(Y)[:_NX], strict=True))
 
 
-def ocp_state_names(model: ControlModel) -> tuple[str, ...]:
+def ocp_state_names(model: ReducedModel) -> tuple[str, ...]:
     """``(x, f₁, f₂, M̂)`` by name."""
     return (*model.state_names, "f1", "f2", "peak_elastic_torque")
 
@@ -127,7 +127,7 @@ def build_control_ocp(problem: Problem | Setup) -> ControlCraneOCP:
         )
     setup = problem if isinstance(problem, Setup) else bind(problem)
     problem = setup.problem
-    model = build_control_model(problem.model)
+    model = build_reduced_model(problem.model)
     P = numeric_parameters(setup)
     X, w, Ps = ca.SX.sym("X", _NX + 3), ca.SX.sym("w", 2), ca.SX.sym("P", P.size)
     Xdot = ca.SX.sym("Xdot", _NX + 3)
@@ -205,7 +205,7 @@ def build_control_ocp(problem: Problem | Setup) -> ControlCraneOCP:
     return ControlCraneOCP(statement, P, setup.X_init, guess, opt, method, row_names, model, fields)
 
 
-def _terminal(opt, model: ControlModel, X, w, Ps, Xdot) -> tuple[ca.Function, tuple]:
+def _terminal(opt, model: ReducedModel, X, w, Ps, Xdot) -> tuple[ca.Function, tuple]:
     """The end-equilibrium rows of :data:`TERMINAL_ROWS`, and the targets of braking and
     cycle (column angle; cycle: rope length), with a name per row."""
     x, f = X[:_NX], X[_NX : _NX + 2]
@@ -236,7 +236,7 @@ def _terminal(opt, model: ControlModel, X, w, Ps, Xdot) -> tuple[ca.Function, tu
     return ca.Function("hf", [X, w, Ps, Xdot], [rows]), tuple(names)
 
 
-def _state_scale(model: ControlModel, setup) -> np.ndarray:
+def _state_scale(model: ReducedModel, setup) -> np.ndarray:
     """Typical magnitudes of ``(x, f, M̂)`` (load radius and rope length: their values)."""
     typical = {"alpha": 1.0, "phi": 1.0, "psi": 1.0, "x": 10.0, "u": 10.0}
     scale = [typical.get(n, 0.1) for n in model.state_names] + [50.0, 50.0, 1e5]
@@ -246,7 +246,7 @@ def _state_scale(model: ControlModel, setup) -> np.ndarray:
     return np.array(scale)
 
 
-def _guess(model: ControlModel, setup, N: int) -> Guess:
+def _guess(model: ReducedModel, setup, N: int) -> Guess:
     """The full model's ramp guess, mapped to the control model's states."""
     coords = setup.model.coordinates(setup.p)
     full = ramp_guess(setup, N, coords)

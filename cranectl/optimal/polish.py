@@ -5,7 +5,7 @@ the full model like any other (:mod:`.resimulation`). Where the full model's res
 over the hold then exceeds ``optimal.residual_sway`` (the reduction's error shows at the
 end, where the sway should be nil), the optimum is polished by a full-model collocation
 solve whose initial guess is the control optimum mapped to the full model's states
-(:attr:`~cranectl.model.control.ControlModel.to_full`, rope-stretch coordinates). What was
+(:attr:`~cranectl.model.reduced.ReducedModel.to_full`, rope-stretch coordinates). What was
 done is recorded in ``solver.json`` (``polish``), with both residuals.
 """
 
@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import OCPError
-from ..model.control import build_control_model
+from ..model.reduced import build_reduced_model
 from ..problem import Problem, bind
 from ..transcription import Guess, Transcription
 from .resimulation import OptimalResult, resimulated
@@ -69,7 +69,7 @@ def polished(problem: Problem, result: OptimalResult, compile: bool = False) -> 
 
 def full_guess(problem: Problem, result: OptimalResult, cocp: CraneOCP, p) -> Guess:
     """The control optimum as a guess of the full model's OCP (rope-stretch coordinates)."""
-    control = build_control_model(problem.model)
+    control = build_reduced_model(problem.model)
     X = np.asarray(result.solution.x_grid)
     n, nx = X.shape[1], control.nx
     x_c, rest = X[:nx], X[nx:]  # the control state, then (f1, f2, peak) as in the full OCP

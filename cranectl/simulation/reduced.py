@@ -1,4 +1,4 @@
-"""Simulation of the control model (:mod:`cranectl.model.control`) with IDAS.
+"""Simulation of the control model (:mod:`cranectl.model.reduced`) with IDAS.
 
 As for the full model (:mod:`.simulator`), the integrated state is the model state
 extended by the supply frequencies, ``X = (x, f₁, f₂)``, whose rates are the input,
@@ -13,7 +13,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..model.control import ControlModel
+from ..model.reduced import ReducedModel
 from .programs import SupplyProgram
 from .simulator import call_with_arrays
 from .trajectory import Trajectory
@@ -22,7 +22,7 @@ from .trajectory import Trajectory
 class ControlSimulator:
     """IDAS on the control model, built once for a grid; :meth:`run` many times."""
 
-    def __init__(self, model: ControlModel, t_grid: np.ndarray, rtol=1e-8, atol=1e-10):
+    def __init__(self, model: ReducedModel, t_grid: np.ndarray, rtol=1e-8, atol=1e-10):
         self.model, self.t_grid = model, np.asarray(t_grid, dtype=float)
         nx = model.nx
         X, w = ca.SX.sym("X", nx + 2), ca.SX.sym("w", 2)

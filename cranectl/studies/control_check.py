@@ -1,7 +1,7 @@
 """The control model against the full model, on one program: what ``cranectl check`` reports.
 
 Both models run the same converter references from the same state (the control model's
-by :attr:`~cranectl.model.control.ControlModel.from_full`), each with IDAS; the deviations
+by :attr:`~cranectl.model.reduced.ReducedModel.from_full`), each with IDAS; the deviations
 are the largest over the run, the eigenvalues those of the control model's Jacobian at
 every output time.
 """
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.control import build_control_model
+from ..model.reduced import build_reduced_model
 from ..problem import Problem, Setup, bind
 from ..simulation import SupplyProgram, simulator_for
 from ..simulation.programs import linear_ramp
@@ -63,7 +63,7 @@ class Agreement:
 
 def compare_models(setup: Setup, program: SupplyProgram, grid: np.ndarray, what: str) -> Agreement:
     """Run ``program`` on both models (see the module docstring)."""
-    control = build_control_model(setup.problem.model)
+    control = build_reduced_model(setup.problem.model)
     full = simulator_for(setup, grid, slip_compensation=False).run(setup.x0, setup.p, program)
     xc0 = np.array(control.from_full(setup.x0, setup.p)).ravel()
     reduced = ControlSimulator(control, grid).run(xc0, setup.p, program)

@@ -64,10 +64,10 @@ OUTPUTS = (
 )
 
 
-class ControlModel(NamedLayout):
+class ReducedModel(NamedLayout):
     """The 8-state control model (module docstring) as CasADi Functions.
 
-    Use :func:`build_control_model` (cached). Implements
+    Use :func:`build_reduced_model` (cached). Implements
     :class:`~.protocol.CraneModelProtocol`, with ``f_s`` where the full model's Functions
     need only ``x``: the drive speed α̇ and the rope rate u̇ are functions of the input.
 
@@ -189,7 +189,7 @@ class IdentityCoordinates:
     #: Typical magnitudes of the states (variable scaling).
     TYPICAL = {"alpha": 1.0, "phi": 1.0, "psi": 1.0, "x": 10.0, "u": 10.0}
 
-    def __init__(self, model: ControlModel):
+    def __init__(self, model: ReducedModel):
         self.model, self.names = model, model.states
 
     def to_model(self, Y):
@@ -245,7 +245,7 @@ def _lagrange_rows(options: ModelOptions, ps, p) -> ca.Function:
 def _full_signals(options: ModelOptions, ps, p) -> ca.Function:
     """``(q, q̇, τ, p) -> (sway[4], R, Q·q̇, (y, E_slow))`` on the full coordinates.
 
-    ``E_slow = T + P`` with ``α̇ = β̇ = u̇ = 0`` (:attr:`ControlModel.energy`).
+    ``E_slow = T + P`` with ``α̇ = β̇ = u̇ = 0`` (:attr:`ReducedModel.energy`).
     """
     q, qd, tau = ca.SX.sym("q", 6), ca.SX.sym("qd", 6), ca.SX.sym("tau", 2)
     nu_r, nu_t = energies.sway_components(q, ps)
@@ -259,12 +259,12 @@ def _full_signals(options: ModelOptions, ps, p) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=8)
-def build_control_model(options: ModelOptions) -> ControlModel:
+def build_reduced_model(options: ModelOptions) -> ReducedModel:
     """The control model for these structural options, built once per process."""
-    return ControlModel(options)
+    return ReducedModel(options)
 
 
-def steady_motion(model: ControlModel, p: np.ndarray, u: float, f_s) -> tuple[np.ndarray, float]:
+def steady_motion(model: ReducedModel, p: np.ndarray, u: float, f_s) -> tuple[np.ndarray, float]:
     """Steady slewing and lowering of the control model at supply ``f_s`` [Hz].
 
     Unknowns ``(α, ψ, x, Ω)`` with ``φ = 0``, rope length ``u``, ``φ̇ = ψ̇ = Ω`` and ``ẋ = 0``
