@@ -264,7 +264,7 @@ def test_no_integer_subscript_of_a_crane_vector():
 #: The real-time-iteration MPC landed (issue #21) while the rest was converted: its three
 #: modules still index by position, counted here so the number cannot grow; a module that
 #: is converted must leave this table (the check fails on any change).
-_NOT_YET_NAMED = {"control/rti_ocp.py": 16, "control/rti_loop.py": 2, "control/rti_mpc.py": 1}
+_NOT_YET_NAMED = {"control/rti_ocp.py": 16, "control/rti_mpc.py": 1}
 
 
 def test_the_subscript_check_sees_a_planted_index():

@@ -10,7 +10,7 @@ import pytest
 from conftest import ROOT
 
 from cranectl.control.reference import hold_reference
-from cranectl.control.rti_loop import run_rti_loop
+from cranectl.control.loop import run_closed_loop
 from cranectl.problem import bind, load_problem
 
 #: A short, uncompiled steady-slewing loop (4 s horizon: 20 intervals of 0.2 s).
@@ -25,7 +25,8 @@ def _problem(*overrides: str):
 
 def _loop(problem, **kw):
     setup = bind(problem)
-    return run_rti_loop(problem, hold_reference(setup.model, setup.X_init), realtime=False, **kw)
+    ref = hold_reference(setup.model, setup.X_init)
+    return run_closed_loop(problem, ref, realtime=False, **kw)
 
 
 def test_a_forced_failure_applies_the_shifted_plan_and_runs_are_deterministic():

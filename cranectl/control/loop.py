@@ -1,12 +1,16 @@
-"""The closed loop: plant, sensors, EKF and MPC, one sample at a time.
+"""The closed loop: plant, sensors, estimator and a controller, one sample at a time.
 
+One loop for every controller of the contract (:mod:`.contract`: the IPOPT MPC, the
+real-time MPC, the LQR) and the one filter (:mod:`.estimator`, on the controller's model).
 At each sample ``t_k``: the sensors measure the plant, ``y_k = h(x_k) + noise`` (delayed
-as configured); the EKF corrects its estimate with ``y_k``; the MPC solves from the
-estimate and returns the reference rates ``w_k``, applied over ``[t_k, t_k + T_s)``; the EKF
-predicts to ``t_{k+1}``; the plant advances. The step time is the wall time of the EKF
-update and the solve (the prediction is done while the plant moves). A real controller
-would apply ``w_k`` once it is computed; the loop applies it at ``t_k``, which is right as
-long as the step time is a small part of ``T_s`` (:attr:`ClosedLoop.step_times_s` says).
+as configured); the **step** (timed: what real time is about) is the filter's update with
+``y_k`` and ``controller.step``, which returns the reference rates ``w_k``, applied over
+``[t_k, t_k + T_s)``; a step slower than ``T_s`` is rejected (``realtime``: the controller's
+fallback is applied, as on the crane). Then, while the plant moves, the filter predicts to
+``t_{k+1}`` and the controller prepares the next sample from that prediction (timed apart,
+``ClosedLoop.preparation_s``). A real controller would apply ``w_k`` once it is computed;
+the loop applies it at ``t_k``, which is right as long as the step time is a small part of
+``T_s`` (:attr:`ClosedLoop.step_times_s` says).
 """
 
 from __future__ import annotations
@@ -18,14 +22,17 @@ from functools import partial
 import numpy as np
 
 from ..problem import Problem, Setup, bind
-from ..problem.mpc_schema import Estimator
 from ..simulation.plant import Plant, plant_problem, wind_disturbance
 from ..simulation.sensing import SensorNoise, measurement_function
 from ..simulation.trajectory import Trajectory
-from .estimator import Ekf
-from .mpc import MpcController, StepRecord
+from ..model.control import build_reduced_model
+from .contract import Controller, StepRecord
+from .estimator import Ekf, initial_std
+from .lqr import LqrController
+from .mpc import MpcController
 from .ocp import horizon_of
 from .reference import Reference
+from .rti_mpc import RtiController
 
 
 @dataclass
@@ -39,7 +46,9 @@ class ClosedLoop:
     t
         Sample times [s] (K,).
     estimates
-        ``x (12, K)`` and ``d (3, K)`` after each update, and their standard deviations.
+        ``x (12, K)`` (the full state the estimate stands for), ``d (3, K)`` and the
+        estimated parameters ``p (n_θ, K)`` after each update, and the filter's standard
+        deviations per entry of its state (``std``).
     measurements
         ``y (7, K)``.
     rates, references
@@ -57,8 +66,12 @@ class ClosedLoop:
     steps: list[StepRecord]
     step_times_s: np.ndarray
     overruns: list[int] = field(default_factory=list)
-    #: Wall time of each sample's preparation [s] (the real-time iteration's; else ``None``).
+    #: Wall time of each sample's preparation [s] (the real-time iteration's; else 0).
     preparation_s: np.ndarray | None = None
+    #: Names of the estimated parameters (rows of ``estimates["p"]``).
+    estimated: tuple[str, ...] = ()
+    #: The controller (:data:`SOLVERS`).
+    solver: str = "ipopt"
 
 
 def late_step(w, record: StepRecord, realtime: bool, reject):
@@ -83,21 +96,28 @@ def make_plant(
     return plant, true.x0
 
 
-def initial_std(problem: Problem) -> np.ndarray:
-    """Initial standard deviations of the EKF's ``z`` (positions, rates, disturbance)."""
-    u0, z = problem.initial.u0, problem.crane.z
-    sway = (problem.mpc.estimator if problem.mpc else Estimator()).initial_sway
-    return np.array(
-        [1e-3, 1e-3, 1e-3, sway * u0 / z, sway * u0, 1e-2]
-        + [1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2]
-        + [300.0, 300.0, 5e3]
-    )
+def build_controller(solver: str, ctrl: Setup, model, reference: Reference, horizon: float,
+                     fail_steps: frozenset[int]) -> Controller:  # fmt: skip
+    """The controller of ``mpc.solver`` (:data:`SOLVERS`)."""
+    settings = ctrl.problem.mpc
+    if solver == "ipopt":
+        return MpcController(ctrl, settings, reference, horizon, fail_steps)
+    if solver == "rti":
+        return RtiController(ctrl, model, settings, reference, horizon, fail_steps)
+    if solver == "lqr":
+        return LqrController(ctrl, model, settings, reference)
+    raise ValueError(f"solver must be one of {SOLVERS}, got {solver!r}")
+
+
+#: The controllers by ``mpc.solver`` name (and ``lqr``, the baseline).
+SOLVERS = ("ipopt", "rti", "lqr")
 
 
 def run_closed_loop(
     problem: Problem | Setup,
     reference: Reference,
     *,
+    solver: str | None = None,
     realtime: bool = True,
     fail_steps: frozenset[int] = frozenset(),
     x0_estimate: np.ndarray | None = None,
@@ -105,15 +125,17 @@ def run_closed_loop(
 ) -> ClosedLoop:
     """Run the closed loop of the problem's ``mpc:`` section against its ``plant:``.
 
-    ``realtime``: a step slower than the sample time applies the previous plan (as the
-    real crane would have to); off, overruns are only recorded, so a run is reproducible
-    on any machine. ``x0_estimate``: the estimator's initial state (default the model's).
+    ``solver``: the controller (:data:`SOLVERS`; default ``mpc.solver``). ``realtime``: a
+    step slower than the sample time applies the controller's fallback (as the real crane
+    would have to); off, overruns are only recorded, so a run is reproducible on any
+    machine. ``x0_estimate``: the filter's initial full-model state (default the problem's).
     ``problem`` may be bound already, and ``true`` the plant's crane (see :func:`make_plant`).
     """
     # Long: the loop of the module docstring, with its records, reads best in one piece.
     ctrl = problem if isinstance(problem, Setup) else bind(problem)
     problem = ctrl.problem
     settings = problem.mpc
+    solver = solver or settings.solver
     Ts = settings.sample_time
     K = int(round(settings.t_end / Ts))
     plant, x_true0 = make_plant(problem, int(settings.substeps), true)
@@ -121,13 +143,17 @@ def run_closed_loop(
     sensors = problem.plant.sensors if problem.plant else None
     noise = SensorNoise(sensors, Ts, int(problem.plant.seed) if problem.plant else 0)
     h = measurement_function(plant.model)
-    coords = ctrl.model.coordinates(ctrl.p)
-    ekf = Ekf(ctrl.model, ctrl.p, coords, Ts, sensors, settings.estimator, ctrl.X_init)
-    x_hat0 = ctrl.x0 if x0_estimate is None else x0_estimate
-    est = ekf.initial(x_hat0, np.zeros(3), initial_std(problem))
-    mpc = MpcController(ctrl, settings, reference, horizon_of(problem, settings), fail_steps)
+    model = ctrl.model if solver == "ipopt" else build_reduced_model(problem.model)
+    x_full0 = ctrl.x0 if x0_estimate is None else np.asarray(x0_estimate, float)
+    x0 = _in_layout(model, x_full0, ctrl.p)
+    ekf = Ekf(model, ctrl.model, ctrl.p, Ts, sensors, settings.estimator, x0)
+    est = ekf.initial(x0, np.zeros(model.nd),
+                      initial_std(ekf, settings.estimator, problem.initial.u0, problem.crane.z))
+    controller = build_controller(solver, ctrl, model, reference, horizon_of(problem, settings),
+                                  fail_steps)  # fmt: skip
     f = ctrl.f0.copy()
-    rec: dict[str, list] = {k: [] for k in ("x", "d", "std", "y", "w", "f", "dt")}
+    controller.start(ekf.estimate(est, f))
+    rec: dict[str, list] = {k: [] for k in ("x", "d", "p", "std", "y", "w", "f", "dt", "prep")}
     steps, overruns = [], []
     for k in range(K):
         t = k * Ts
@@ -135,29 +161,49 @@ def run_closed_loop(
         y = noise(np.array(h(*plant.model.split(X), plant.p)).ravel())
         start = time.perf_counter()
         est = ekf.update(est, y, f)
-        x_hat, d_hat = ekf.model_state(est)
-        previous = mpc.plan
-        w, record = mpc.solve(t, np.concatenate([x_hat, f]), d_hat)
+        estimate = ekf.estimate(est, f)
+        w, record = controller.step(t, estimate)
         elapsed = time.perf_counter() - start
         if elapsed > Ts:
             overruns.append(k)
-            w, record = late_step(w, record, realtime, partial(mpc.reject, t, previous))
-        values = (x_hat, d_hat, np.sqrt(np.diag(est.P)) * ekf.scale, y, w, f.copy(), elapsed)
-        for key, v in zip(rec, values, strict=True):
-            rec[key].append(v)
+            w, record = late_step(w, record, realtime, partial(controller.reject, t))
+        theta = estimate.p[[model.parameter_names.index(n) for n in ekf.theta]]
+        std = ekf.std(est)
         est = ekf.predict(est, f, w)
         plant.step(w)
+        prep = controller.prepare(t + Ts, ekf.estimate(est, f + w * Ts))
+        x_rec = _full_state(model, estimate)
+        values = (x_rec, estimate.d, theta, std, y, w, f.copy(), elapsed, prep)
+        for key, v in zip(rec, values, strict=True):
+            rec[key].append(v)
         f = f + w * Ts
         steps.append(record)
-    est_arrays = {k: np.array(rec[k]).T for k in ("x", "d", "std")}
+    arrays = {k: np.array(rec[k]).T for k in ("x", "d", "p", "std")}
     return ClosedLoop(
         trajectory=plant.trajectory(),
         t=np.arange(K) * Ts,
-        estimates=est_arrays,
+        estimates=arrays,
         measurements=np.array(rec["y"]).T,
         rates=np.array(rec["w"]).T,
         references=np.array(rec["f"]).T,
         steps=steps,
         step_times_s=np.array(rec["dt"]),
         overruns=overruns,
+        preparation_s=np.array(rec["prep"]),
+        estimated=ekf.theta,
+        solver=solver,
     )
+
+
+def _in_layout(model, x_full: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """A full-model state in ``model``'s layout."""
+    if model.kind == "full":
+        return np.asarray(x_full, float)
+    return np.asarray(model.from_full(x_full, p)).ravel()
+
+
+def _full_state(model, est) -> np.ndarray:
+    """The full-model state an estimate stands for (the records are in its layout)."""
+    if model.kind == "full":
+        return est.x
+    return np.asarray(model.to_full(est.x, est.f, est.p)).ravel()

@@ -7,7 +7,7 @@ backend that works on this crane (the fast-solver issue: SQP/HPIPM and the real-
 iteration need multiple shooting, refused here because explicit RK4 is unstable on the
 rope's |λ| ≈ 1214 1/s mode). If a solve fails, or (``realtime``) the step overruns the
 sample time, the controller applies the previous plan, shifted to the present, and says so
-in the step's record.
+in the step's record. Implements :class:`~.contract.Controller` (no preparation phase).
 """
 
 from __future__ import annotations
@@ -24,21 +24,10 @@ from ..problem import Setup
 from ..problem.mpc_schema import Mpc
 from ..transcription import OCPResult, Transcription
 from ..transcription.layout import shift_intervals
+from .contract import StepRecord
+from .estimator import Estimate
 from .ocp import build_mpc_ocp, initial_guess
 from .reference import Reference
-
-
-@dataclass(frozen=True)
-class StepRecord:
-    """One control step: what was solved and what was applied."""
-
-    t: float
-    solve_time_s: float
-    iterations: int
-    success: bool
-    status: str
-    fallback: bool
-    cost: float
 
 
 @dataclass
@@ -76,6 +65,7 @@ class MpcController:
         threads: int = 1,
     ):
         self.setup, self.settings, self.reference = setup, settings, reference
+        self.model = setup.model
         ocp, method, self.grid = build_mpc_ocp(
             setup, settings, horizon, reference.track_frequencies
         )
@@ -92,20 +82,29 @@ class MpcController:
         self.fail_steps = fail_steps
         self.plan: _Plan | None = None
         self._warm: _Plan | None = None
+        self._previous: _Plan | None = None
         self._offsets = np.linspace(0.0, self.grid.horizon, self.grid.N + 1)
         self._k = 0
         self._rates = slice(0, len(RATES))  # the controls are (f1_dot, f2_dot, slack)
 
-    def parameters(self, t: float, X: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """The OCP's ``P`` for the state ``X = (x, f)`` and disturbance ``d`` at time ``t``."""
+    def parameters(self, t: float, est: Estimate) -> np.ndarray:
+        """The OCP's ``P`` for the estimate at time ``t``."""
         knots = self.reference.knots(t, self._offsets)
-        return self.grid.parameters(self.setup.p, X, d, knots)
+        return self.grid.parameters(est.p, est.X, est.d, knots)
 
-    def solve(self, t: float, X: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, StepRecord]:
+    def start(self, estimate: Estimate) -> None:
+        """Nothing to do: the first step starts cold from a constant guess."""
+
+    def prepare(self, t_next: float, predicted: Estimate) -> float:
+        """Nothing to prepare (a full re-solve needs the measurement)."""
+        return 0.0
+
+    def step(self, t: float, est: Estimate) -> tuple[np.ndarray, StepRecord]:
         """The reference rates [Hz/s] to apply from ``t`` on, and the step's record."""
-        P = self.parameters(t, X, d)
+        P = self.parameters(t, est)
+        self._previous = self.plan
         if self._warm is None:
-            guess = initial_guess(self.grid, X, self.setup.model.coordinates(self.setup.p))
+            guess = initial_guess(self.grid, est.X, self.model.coordinates(est.p))
             sol = self.transcription.solve(P, guess=guess)
         else:
             shifts = int(math.floor((t - self._warm.t0) / self.grid.h + 1e-9))
@@ -133,9 +132,9 @@ class MpcController:
             return np.zeros(2)
         return np.asarray(self.plan.result.u)[self._rates, k].copy()
 
-    def reject(self, t: float, previous: _Plan | None) -> np.ndarray:
-        """Discard this step's plan (it came too late), keep ``previous``, return its rate."""
-        self.plan = previous
+    def reject(self, t: float) -> np.ndarray:
+        """Discard this step's plan (it came too late), keep the previous, return its rate."""
+        self.plan = self._previous
         return self.rate(t)
 
 

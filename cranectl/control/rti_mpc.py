@@ -7,11 +7,12 @@ Per sample ``t_k`` (interval length = sample time, so the plan shifts by one sta
   sample's parameters: the reference knots at ``t_{k+1}`` and the disturbance the
   estimator predicts;
 * at ``t_{k+1}`` (the controller's step, timed): the estimator's update, then
-  :meth:`RtiController.feedback` with the estimate: the QP, and the first rates.
+  :meth:`RtiController.step` with the estimate: the QP, and the first rates.
 
 A failed QP leaves the iterate at the shifted plan, whose first rates are applied (the
 fallback); a step that overran the sample time (``realtime``) is rejected the same way
-(:meth:`RtiController.reject` restores the shifted plan).
+(:meth:`RtiController.reject` restores the shifted plan). Implements
+:class:`~.contract.Controller`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ import numpy as np
 from ..problem import Setup
 from ..problem.mpc_schema import Mpc
 from ..transcription import Guess, RealTimeIteration
-from .mpc import StepRecord
+from .contract import StepRecord
+from .estimator import Estimate
 from .reference import Reference
 from .rti_ocp import build_rti_ocp
 
@@ -54,35 +56,36 @@ class RtiController:
         self.fail_steps = fail_steps
         self._offsets = np.linspace(0.0, self.layout.horizon, self.layout.N + 1)
         self._k = 0
-        self._started = False
         self._saved: tuple | None = None
         self.preparation_s = 0.0
 
-    def parameters(self, t: float, d: np.ndarray) -> np.ndarray:
-        """``P`` at time ``t`` for disturbance ``d``."""
+    def parameters(self, t: float, est: Estimate) -> np.ndarray:
+        """``P`` at time ``t`` for the estimate's disturbance and parameters."""
         knots = self.reference.knots(t, self._offsets)
         if self.layout.sway_reference:
             knots = np.vstack([knots, self.reference.sway_knots(t, self._offsets)])
-        return self.layout.pack(self.setup.p, d, knots)
+        return self.layout.pack(est.p, est.d, knots)
 
-    def start(self, X: np.ndarray, d: np.ndarray, iterations: int = 10) -> None:
-        """A cold start at ``(x, f) = X``: the constant guess, iterated to convergence."""
-        Y0 = np.append(X, 0.0)
+    def start(self, est: Estimate, iterations: int = 10) -> None:
+        """A cold start at the first estimate: the constant guess, iterated to convergence."""
+        Y0 = np.append(est.X, 0.0)
         t = self._offsets
         x = np.vstack([np.tile(Y0[:-1, None], (1, t.size)), t])
         self.rti.initialise(Guess(x=x, u=np.zeros((3, self.layout.N))))
-        P = self.parameters(0.0, d)
+        P = self.parameters(0.0, est)
         for _ in range(iterations):
             step = self.rti.step(Y0, P)
             if not step.success or step.step_norm < 1e-9:
                 break
-        self.prepare(0.0, d, shift=False)
-        self._started = True
+        self._prepare(0.0, est, shift=False)
 
-    def prepare(self, t: float, d: np.ndarray, shift: bool = True) -> float:
-        """Shift (``shift``) and linearise for the sample at ``t``; return the wall time."""
+    def prepare(self, t_next: float, predicted: Estimate) -> float:
+        """Shift and linearise for the sample at ``t_next``; return the wall time."""
+        return self._prepare(t_next, predicted, shift=True)
+
+    def _prepare(self, t: float, est: Estimate, shift: bool) -> float:
         start = time.perf_counter()
-        P = self.parameters(t, d)
+        P = self.parameters(t, est)
         if shift:
             # The appended interval holds the references (zero rates, no slack): repeating
             # the last rates ramps the plan's tail out of the motors' stable branch.
@@ -92,9 +95,9 @@ class RtiController:
         self.preparation_s = time.perf_counter() - start
         return self.preparation_s
 
-    def feedback(self, t: float, X: np.ndarray) -> tuple[np.ndarray, StepRecord]:
-        """The rates [Hz/s] from the estimate ``X = (x, f)`` at ``t``, and the record."""
-        step = self.rti.feedback(np.append(X, 0.0))
+    def step(self, t: float, est: Estimate) -> tuple[np.ndarray, StepRecord]:
+        """The rates [Hz/s] from the estimate at ``t``, and the record."""
+        step = self.rti.feedback(np.append(est.X, 0.0))
         ok = step.success and self._k not in self.fail_steps
         if step.success and not ok:  # a forced failure: back to the shifted plan
             self._restore()
@@ -103,7 +106,7 @@ class RtiController:
                             not ok, step.cost)  # fmt: skip
         return self.rti.first_control()[:2].copy(), record
 
-    def reject(self) -> np.ndarray:
+    def reject(self, t: float) -> np.ndarray:
         """Discard this step's QP step (it came too late): the shifted plan's first rates."""
         self._restore()
         return self.rti.first_control()[:2].copy()

@@ -177,6 +177,17 @@ class Estimator:
         "(rate)/s^0.5", "white-noise intensity on every velocity (model error)", "nonneg", 1e-3
     )
     initial_sway: float = _num("rad", "initial standard deviation of the sway angles", default=0.01)
+    mass: bool = field(
+        default=True,
+        metadata={"doc": "estimate the load mass online (a random-walk parameter state)"},
+    )
+    mass_rate: float = _num(
+        "1/s^0.5", "random-walk intensity of the load mass, as a fraction of the nominal", default=0.02
+    )
+    initial_mass: float = _num(
+        "-", "initial standard deviation of the load mass, as a fraction of the nominal",
+        default=0.3,
+    )
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,6 @@ from ..analysis.metrics import CALM_SWAY, compute_metrics
 from ..control.loop import ClosedLoop, make_plant, run_closed_loop
 from ..control.ocp import REFERENCES
 from ..control.reference import hold_reference, operator_reference, optimal_reference
-from ..control.rti_loop import run_rti_loop
 from ..errors import ProblemError
 from ..optimal import Optimizer
 from ..problem import Problem, Setup, bind
@@ -142,10 +141,7 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
     true = bind(plant_problem(problem))  # the plant's crane, bound once like the model's
     progress("closed loop ...")
     start = time.perf_counter()
-    if settings.solver == "rti":
-        loop = run_rti_loop(problem, reference, realtime=realtime)
-    else:
-        loop = run_closed_loop(setup, reference, realtime=realtime, true=true)
+    loop = run_closed_loop(setup, reference, realtime=realtime, true=true)
     wall = time.perf_counter() - start
     trajectories = {"closed_loop": with_steady(loop.trajectory, true)}
     for key, f_of_t in baselines.items():

@@ -82,7 +82,8 @@ def _csv(columns: dict[str, np.ndarray]) -> str:
 
 
 def estimates_csv(loop) -> str:
-    """``estimates.csv``: the EKF's state, disturbance and standard deviations per sample."""
+    """``estimates.csv``: the EKF's state, disturbance, estimated parameters (the load mass)
+    and standard deviations per sample."""
     from ..model import ModelOptions, build_model
 
     model = build_model(ModelOptions())  # the layout only: every model option shares it
@@ -91,6 +92,8 @@ def estimates_csv(loop) -> str:
     units = {"F_r": "N", "F_t": "N", "M_d": "N·m"}
     for n, v in model.disturbance(loop.estimates["d"]).dict().items():
         cols[f"{n}_hat [{units[n]}]"] = v
+    for k, n in enumerate(loop.estimated):
+        cols[f"{n}_hat [kg]" if n == "m" else f"{n}_hat"] = loop.estimates["p"][k]
     cols.update(
         {f"std_z{k}": loop.estimates["std"][k] for k in range(loop.estimates["std"].shape[0])}
     )
