@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from cranectl.control.reference import hold_reference
 from cranectl.control.loop import run_closed_loop
+from cranectl.control.reference import hold_reference
 from cranectl.problem import bind, load_problem
 
 #: A short, uncompiled steady-slewing loop (4 s horizon: 20 intervals of 0.2 s).

@@ -21,11 +21,11 @@ from functools import partial
 
 import numpy as np
 
+from ..model.reduced import build_reduced_model
 from ..problem import Problem, Setup, bind
 from ..simulation.plant import Plant, plant_problem, wind_disturbance
 from ..simulation.sensing import SensorNoise, measurement_function
 from ..simulation.trajectory import Trajectory
-from ..model.control import build_reduced_model
 from .contract import Controller, StepRecord
 from .estimator import Ekf, initial_std
 from .lqr import LqrController
@@ -147,8 +147,11 @@ def run_closed_loop(
     x_full0 = ctrl.x0 if x0_estimate is None else np.asarray(x0_estimate, float)
     x0 = _in_layout(model, x_full0, ctrl.p)
     ekf = Ekf(model, ctrl.model, ctrl.p, Ts, sensors, settings.estimator, x0)
-    est = ekf.initial(x0, np.zeros(model.nd),
-                      initial_std(ekf, settings.estimator, problem.initial.u0, problem.crane.z))
+    est = ekf.initial(
+        x0,
+        np.zeros(model.nd),
+        initial_std(ekf, settings.estimator, problem.initial.u0, problem.crane.z),
+    )
     controller = build_controller(solver, ctrl, model, reference, horizon_of(problem, settings),
                                   fail_steps)  # fmt: skip
     f = ctrl.f0.copy()

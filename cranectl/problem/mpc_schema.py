@@ -182,10 +182,13 @@ class Estimator:
         metadata={"doc": "estimate the load mass online (a random-walk parameter state)"},
     )
     mass_rate: float = _num(
-        "1/s^0.5", "random-walk intensity of the load mass, as a fraction of the nominal", default=0.02
+        "1/s^0.5",
+        "random-walk intensity of the load mass, as a fraction of the nominal",
+        default=0.02,
     )
     initial_mass: float = _num(
-        "-", "initial standard deviation of the load mass, as a fraction of the nominal",
+        "-",
+        "initial standard deviation of the load mass, as a fraction of the nominal",
         default=0.3,
     )
 
