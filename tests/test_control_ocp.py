@@ -19,6 +19,7 @@ from cranectl.errors import ProblemError
 from cranectl.model.reduced import steady_motion
 from cranectl.optimal import Optimizer, parameters
 from cranectl.optimal.control_statement import build_control_ocp, largest_eigenvalue
+from cranectl.optimal.terminal import END_POSITIONS
 from cranectl.problem import bind, load_problem
 from cranectl.simulation import SupplyProgram
 from cranectl.studies.control_check import compare_models
@@ -34,15 +35,17 @@ def _problem(*sets):
 
 
 def test_terminal_rows_vanish_on_the_control_models_steady_motion():
-    """The end targets (from the full model's equilibrium) are the control model's too."""
+    """The end targets (the full model's steady motion with the rope paying out) are the
+    control model's too."""
     cocp = build_control_ocp(_problem(*CONTROL))
     P, model = cocp.parameters, cocp.model
-    p, u_a = parameters.get(P, "p"), float(parameters.get(P, "end_u"))
+    p, u_e = parameters.get(P, "p"), float(parameters.get(P, "end_u"))
     f_end = parameters.get(P, "end_f")
-    for u in (u_a, u_a + 1.5):  # the slope carries the targets to another rope length
-        x, lowering = steady_motion(model, p, u, f_end)
+    for u in (u_e, u_e + 1.0):  # the slope carries the targets to another rope length
+        _, lowering = steady_motion(model, p, u, f_end)
         # On the manifold the load radius grows with the rope: ẋ = (dx/du) u̇.
-        x[model.index("x_dot")] = parameters.get(P, "end_slope")[3] * lowering
+        x_rate = END_POSITIONS.view(parameters.get(P, "end_slope")).load_radius * lowering
+        x, _ = steady_motion(model, p, u, f_end, x_rate=x_rate)
         X = np.concatenate([x, f_end, [7e4]])
         rows = np.array(cocp.ocp.terminal(X, np.zeros(2), P, np.zeros(X.size))).ravel()
         assert np.max(np.abs(rows)) < 2e-3, rows  # mrad, cm, 0.01 rad/s, Hz

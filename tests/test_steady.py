@@ -31,3 +31,30 @@ def test_a_decayed_swing_ends_on_the_steady_reference_with_pay_out_and_coriolis(
     assert st["nu_t"] == pytest.approx(tr["nu_t"][-1], rel=0.1)
     # with ẋ = 0 and ν_t = 0 the decayed swing sat 4e-5 rad off the reference
     assert sway_deviation(tr)[-1] < 5e-6
+
+
+def test_the_end_rows_aim_at_the_steady_reference_not_at_a_held_radius():
+    """The OCP's end rows vanish on the motion the reports measure against (the rope paying
+    out, ẋ = (dx/du) u̇, the Coriolis tilt), at and away from the expected rope length; on the
+    motion with the radius held (ẋ = 0) they do not: 0.9 mm of radius, the tilt in the lag."""
+    from cranectl.model import equilibrium
+    from cranectl.optimal.statement import build_crane_ocp, numeric_parameters
+
+    setup = bind(paper_problem())
+    cocp = build_crane_ocp(setup)
+    P = numeric_parameters(setup, cocp.fields)
+    u_e, f_end = float(cocp.fields.get(P, "end_u")), cocp.fields.get(P, "end_f")
+    names = cocp.row_names["terminal"]
+
+    def rows(x):
+        X = np.concatenate([x, f_end, [7e4]])
+        Y = cocp.variables.coords.from_model(X)
+        values = np.array(cocp.ocp.terminal(Y, np.zeros(2), P, np.zeros(X.size))).ravel()
+        return dict(zip(names, values, strict=True))
+
+    for u in (u_e - 1.0, u_e, u_e + 1.0):
+        st, _ = equilibrium.paying_out(setup.model, setup.p, u, f_end)
+        assert max(abs(r) for r in rows(st.x).values()) < 2e-3  # mrad, cm, 0.01 m/s, Hz
+    held = rows(equilibrium.steady_motion(setup.model, setup.p, u_e, f_end).x)
+    assert held["end: load radius x [cm]"] > 0.05  # the spurious damping force's 0.9 mm
+    assert held["end: load lag psi - phi [mrad]"] > 5e-3  # the Coriolis tilt left out

@@ -102,3 +102,38 @@ def steady_motion(
     xs = np.array(ca.Function("xs", [w], [x])(sol)).ravel()
     tau = np.array(model.drive_torques(xs, f_supply, p)).ravel()
     return SteadyMotion(x=xs, tau=tau, slew_speed=float(sol[4]), lowering_speed=float(sol[5]))
+
+
+def paying_out(
+    model: CraneModel, p: np.ndarray, u: float, f_supply, du: float = 0.5
+) -> tuple[SteadyMotion, SteadyMotion | None]:
+    r"""The true steady motion at rope length ``u`` while the rope pays out, and at ``u − δu``.
+
+    While the drum pays out rope (``U = u̇ ≠ 0``) the centrifugal radius grows with the rope,
+    so the steady load moves outwards at ``ẋ = (dx/du) U``: the motion is solved again with
+    that radial speed (``dx/du`` from the radii at ``u`` and ``u − δu`` with ``ẋ = 0``). That
+    speed gives the Coriolis tilt ``ν_t ≈ 2Ωẋ/g``, and it removes the spurious rope-damping
+    force ``b ν̇_r`` of a load held at a fixed radius while ``u`` grows
+    (``ν̇_r = (ẋ u − (x − z) u̇)/u²`` vanishes with ``x − z ∝ u``).
+
+    The one owner of the steady motion the manoeuvre ends in: the reports' steady reference
+    (:func:`cranectl.simulation.steady.steady_reference`) and the OCP's end rows
+    (:func:`cranectl.optimal.terminal.end_targets`) both read it.
+
+    Returns
+    -------
+    (at_u, shorter)
+        :class:`SteadyMotion` at ``u`` and at ``u − δu`` (both with the same ``ẋ``);
+        ``shorter`` is None when the model has no steady motion there.
+    """
+    u = float(u)
+    st = steady_motion(model, p, u, f_supply)  # raises ProblemError if there is none
+    try:
+        shorter = steady_motion(model, p, u - du, f_supply)
+    except ProblemError:
+        return st, None
+    if st.lowering_speed == 0:
+        return st, shorter
+    x_rate = (model.state(st.x).x - model.state(shorter.x).x) / du * st.lowering_speed
+    at_u = steady_motion(model, p, u, f_supply, x_rate=x_rate)
+    return at_u, steady_motion(model, p, u - du, f_supply, x_rate=x_rate)

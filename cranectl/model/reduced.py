@@ -264,15 +264,17 @@ def build_reduced_model(options: ModelOptions) -> ReducedModel:
     return ReducedModel(options)
 
 
-def steady_motion(model: ReducedModel, p: np.ndarray, u: float, f_s) -> tuple[np.ndarray, float]:
+def steady_motion(
+    model: ReducedModel, p: np.ndarray, u: float, f_s, x_rate: float = 0.0
+) -> tuple[np.ndarray, float]:
     """Steady slewing and lowering of the control model at supply ``f_s`` [Hz].
 
-    Unknowns ``(α, ψ, x, Ω)`` with ``φ = 0``, rope length ``u``, ``φ̇ = ψ̇ = Ω`` and ``ẋ = 0``
-    solve ``α̇(x, f₁) = Ω`` and ``(φ̈, ψ̈, ẍ) = 0`` (as the full model's
-    :func:`.equilibrium.steady_motion`). Returns the state and the lowering speed ``u̇``.
+    Unknowns ``(α, ψ, x, Ω)`` with ``φ = 0``, rope length ``u``, ``φ̇ = ψ̇ = Ω`` and the load's
+    radial speed ``ẋ = x_rate`` solve ``α̇(x, f₁) = Ω`` and ``(φ̈, ψ̈, ẍ) = 0`` (as the full
+    model's :func:`.equilibrium.steady_motion`). Returns the state and the lowering speed ``u̇``.
     """
     w = ca.SX.sym("w", 4)
-    x = ca.vertcat(w[0], 0, w[1], w[2], u, w[3], w[3], 0)
+    x = ca.vertcat(w[0], 0, w[1], w[2], u, w[3], w[3], float(x_rate))
     f_s = np.asarray(f_s, dtype=float)
     xdot = model.f(x, f_s, p)
     residual = ca.Function("r", [w, ca.SX.sym("dummy")], [ca.vertcat(xdot[0] - w[3], xdot[5:])])

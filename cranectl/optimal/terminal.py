@@ -34,35 +34,47 @@ def relative_positions(model: CraneModel, x, n, r):
 
 
 def end_targets(setup: Setup) -> dict[str, np.ndarray]:
-    """The equilibrium the manoeuvre ends in, solved from the model (Newton on q̈ = 0).
+    """The steady motion the manoeuvre ends in, solved from the model (Newton on q̈ = 0).
 
     Returns the :data:`~.parameters.END_FIELDS` of ``P``: the relative positions
-    (spring deflection, rope stretch, load lag, load radius) at rope length ``u_a`` and
+    (spring deflection, rope stretch, load lag, load radius) at rope length ``u_e`` and
     their slope with ``u`` (the load swings out a little further on a longer rope), the
-    velocities and the converter references. Start-up: steady motion at the rated
-    frequencies; braking and cycle: rest, held by the references that balance the elastic
-    torques. Two equilibria, at the start and the expected final rope length, give the
-    slope, so the end state is right for whatever rope length the optimiser arrives at.
+    velocities and the converter references. Start-up: the true steady motion at the rated
+    frequencies with the rope paying out (:func:`~cranectl.model.equilibrium.paying_out`, the
+    function the reports' steady reference reads: ``ẋ = (dx/du) u̇``, the Coriolis tilt in
+    the load lag, no rope-damping force), at the rope length the manoeuvre is expected to
+    end with, and its slope from ``δu`` shorter; braking and cycle: rest, held by the
+    references that balance the elastic torques, at the start and the expected final rope
+    length. The slope makes the end state right for whatever rope length the optimiser
+    arrives at.
     """
     problem, model, p = setup.problem, setup.model, setup.p
     opt = settings(problem)
     c = problem.crane
-    u_a = float(model.state(setup.x0).u)
+    u_0 = float(model.state(setup.x0).u)
     if opt.kind == "startup":
         f_end = np.array([problem.motors.slew.f_n, problem.motors.hoist.f_n])
-        a = equilibrium.steady_motion(model, p, u_a, f_end)
-        u_b = u_a + max(a.lowering_speed * opt.final_time, 1.0)
-        b = equilibrium.steady_motion(model, p, u_b, f_end)
+        lowering = equilibrium.steady_motion(model, p, u_0, f_end).lowering_speed
+        # The rope pays out from rest: about half the steady speed on average.
+        u_e = u_0 + 0.5 * lowering * opt.final_time
+        end, shorter = equilibrium.paying_out(model, p, u_e, f_end, _DU)
+        if shorter is None:
+            raise ProblemError("optimal", f"no steady motion at rope length {u_e - _DU:.3g} m")
+        u_a, a, b = u_e - _DU, shorter, end
     else:
         lowering = opt.target.lowering or 0.0
-        u_b = u_a + max(lowering, 1.0)
-        a, b = equilibrium.rest(model, p, u_a), equilibrium.rest(model, p, u_b)
+        u_a, u_e = u_0, u_0 + max(lowering, 1.0)
+        a, b = equilibrium.rest(model, p, u_a), equilibrium.rest(model, p, u_e)
         f_end = references_for(problem, b.tau, model.state(b.x)[["alpha_dot", "beta_dot"]])
     pos_a = relative_positions(model, a.x, c.n, c.r)
     pos_b = relative_positions(model, b.x, c.n, c.r)
-    slope = (pos_b - pos_a) / (u_b - u_a)
-    values = (pos_a, slope, model.state(b.x).qd, f_end, u_a)
+    slope = (pos_b - pos_a) / (u_e - u_a)
+    values = (pos_b, slope, model.state(b.x).qd, f_end, u_e)
     return dict(zip(END_FIELDS, values, strict=True))
+
+
+#: Rope-length step of the end motion's slope [m].
+_DU = 0.5
 
 
 #: Terminal rows every manoeuvre has, in units of typical deviations.

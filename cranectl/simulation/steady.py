@@ -25,24 +25,15 @@ def steady_reference(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) 
     ``nu_r_du`` of the steady radial sway with the rope length; empty if the model has
     no steady motion there.
 
-    While the rope pays out (``U = u̇ ≠ 0``) the centrifugal radius grows with it: the motion
-    is solved again with the load's radial speed ``ẋ = (dx/du) U`` (from the radii at ``u``
-    and ``u − δu``), which gives the Coriolis tilt ``ν_t ≈ 2Ωẋ/g`` and the rope damping's
-    share of ``ν_r``.
+    The motion is :func:`cranectl.model.equilibrium.paying_out`: while the rope pays out the
+    load's radius grows with it (``ẋ = (dx/du) U``, the Coriolis tilt ``ν_t ≈ 2Ωẋ/g``), the
+    same steady motion the OCP's end rows aim at.
     """
     du, u = 0.5, float(u)
     try:
-        st = equilibrium.steady_motion(model, p, u, f)
+        st, shorter = equilibrium.paying_out(model, p, u, f, du)
     except ProblemError:
         return {}
-    try:
-        shorter = equilibrium.steady_motion(model, p, u - du, f)
-    except ProblemError:
-        shorter = None
-    if shorter is not None and st.lowering_speed != 0:
-        x_rate = (model.state(st.x).x - model.state(shorter.x).x) / du * st.lowering_speed
-        st = equilibrium.steady_motion(model, p, u, f, x_rate=x_rate)
-        shorter = equilibrium.steady_motion(model, p, u - du, f, x_rate=x_rate)
     y = np.array(model.outputs(st.x, st.tau, p)).ravel()
     out = dict(zip(model.output_names, y, strict=True))
     summary = {k: float(out[k]) for k in STEADY_KEYS}
