@@ -11,6 +11,9 @@ EXIT_BAD_INPUT = 2
 EXIT_INTEGRATION_FAILED = 3
 EXIT_OCP_FAILED = 4
 EXIT_OUT_OF_TOLERANCE = 5
+#: ``cranectl mpc``: the closed loop did not do its job (too many fallbacks, the commanded
+#: motion not reached); its outputs are written.
+EXIT_CONTROL_FAILED = 6
 EXIT_INTERRUPTED = 130
 EXIT_INTERNAL = 70
 

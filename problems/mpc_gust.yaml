@@ -18,6 +18,7 @@ plant:
   seed: 2
 
 mpc:
+  solver: rti          # real-time iteration on the control model (ipopt: the reference MPC)
   track: hold          # keep the steady slewing and lowering speeds
   t_end: 30
   sample_time: 0.2

@@ -19,6 +19,7 @@ plant:
   seed: 3
 
 mpc:
+  solver: rti          # real-time iteration on the control model (ipopt: the reference MPC)
   track: operator
   t_end: 45
   sample_time: 0.2

@@ -13,6 +13,7 @@ plant:
   seed: 1
 
 mpc:
+  solver: rti          # real-time iteration on the control model (ipopt: the reference MPC)
   track: optimal       # the open-loop optimal start-up (solved on the nominal model)
   t_end: 40            # s: the 20 s start-up and two pendulum periods of hold
   sample_time: 0.2     # s

@@ -180,3 +180,36 @@ def test_energy_balance_with_drives(startup, control):
     scale = np.max(np.abs(work))
     assert scale > 1e4  # J: the drive does real work
     np.testing.assert_allclose(E - E0, work, atol=1e-7 * scale)
+
+
+def test_the_quasi_static_slips_have_a_bounded_slope_up_to_breakdown_and_beyond():
+    """The exact stable-branch inverse's slope grows without bound at breakdown; the model's
+    slips are exact up to ``DELTA_S`` and continue as their tangent past it, so their slope
+    stays below 1/g'(δ_s) everywhere (up to 3x past breakdown) and is continuous there."""
+    from conftest import paper_problem
+
+    from cranectl.model import quasistatic as qs
+
+    s = bind(paper_problem())
+    ps = dict(zip(s.model.parameter_names, s.p, strict=True))
+    K = ps["i1"] * ps["eta1"] * ps["M_cr1"]
+    B = ps["b1"] * ps["domega_cr1"] / ps["i1"]
+    spring = ca.SX.sym("spring")
+    f1 = 50.0
+    sync = ps["omega_01"] * f1 / ps["f_n1"] / ps["i1"]
+    delta = qs.slewing_slip(ps, f1, spring, sync)  # column at synchronous speed: A = spring
+    fun = ca.Function("d", [spring], [delta, ca.jacobian(delta, spring)])
+    a_s = 2 * K * qs.DELTA_S / (1 + qs.DELTA_S**2) + B * qs.DELTA_S
+    bound = 1 / (K * 2 * (1 - qs.DELTA_S**2) / (1 + qs.DELTA_S**2) ** 2 + B)
+    for a in np.linspace(-3 * (K + B), 3 * (K + B), 601):
+        d, slope = (float(v) for v in fun(-a))
+        assert np.isfinite(d) and abs(slope) <= bound * (1 + 1e-9)
+        if abs(a) <= a_s:  # exact: the balance holds
+            assert abs(2 * K * d / (1 + d**2) + B * d - a) < 1e-6 * K
+    left, right = (float(fun(-a)[1]) for a in (a_s * (1 - 1e-7), a_s * (1 + 1e-7)))
+    assert left == pytest.approx(right, rel=1e-4)
+    mu = ca.SX.sym("mu")
+    hoist = qs.hoist_slip({"i2": 1.0, "eta2": 1.0, "M_cr2": 1.0}, mu)
+    h = ca.Function("h", [mu], [ca.jacobian(hoist, mu)])
+    slope_s = (1 + qs.DELTA_S**2) ** 2 / (2 * (1 - qs.DELTA_S**2))
+    assert all(0 < float(h(m)) <= slope_s * (1 + 1e-9) for m in np.linspace(-2, 2, 201))

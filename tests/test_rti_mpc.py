@@ -85,3 +85,16 @@ def test_closed_loop_on_the_nominal_plant_reproduces_the_open_loop_optimum():
     open_loop = study["metrics"]["open_loop_optimal"]["residual_sway_rad"]
     assert not any(r.fallback for r in study["loop"].steps)
     assert abs(closed - open_loop) < 1e-4
+
+
+def test_an_end_time_that_cuts_the_gust_short_is_refused_by_key():
+    """``--set mpc.t_end=6`` on the gust scenario (the gust ends at 10 s): a bad input naming
+    ``mpc.t_end`` before anything is solved, not an internal error in the metrics."""
+    from cranectl.errors import ProblemError
+    from cranectl.studies.mpc import run_mpc_study
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        problem = load_problem(ROOT / "problems" / "mpc_rti_gust.yaml", ["mpc.t_end=6"])
+    with pytest.raises(ProblemError, match=r"mpc\.t_end.*gust tangential \(ends at 10 s\)"):
+        run_mpc_study(problem)

@@ -2,7 +2,8 @@
 
 Strategies, all on the problem's ``plant:`` (true parameters, wind):
 
-* ``closed_loop``: EKF + MPC (:mod:`cranectl.control`);
+* ``closed_loop``: EKF + the controller of ``mpc.solver`` (:mod:`cranectl.control`);
+* ``lqr``: EKF + the LQR baseline (:mod:`cranectl.control.lqr`), the same loop;
 * ``open_loop_optimal``: the optimal start-up designed on the nominal model (``track:
   optimal``), or the plain commands (``hold``: the references held; ``operator``: the
   joystick's speeds as converter ramps at the frequency-rate limit);
@@ -17,9 +18,9 @@ import time
 
 import numpy as np
 
-from ..analysis.metrics import CALM_SWAY, compute_metrics
+from ..analysis.metrics import CALM_SWAY, compute_metrics, last_exit_time
 from ..control.loop import ClosedLoop, make_plant, run_closed_loop
-from ..control.ocp import REFERENCES
+from ..control.ocp import REFERENCES, horizon_of
 from ..control.reference import hold_reference, operator_reference, optimal_reference
 from ..errors import ProblemError
 from ..optimal import Optimizer
@@ -127,6 +128,7 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
     if problem.mpc is None:
         raise ProblemError("mpc", "missing: this problem file has no mpc section")
     settings = problem.mpc
+    check_events(problem)
     setup = bind(problem)
     T = None
     if settings.track == "optimal":
@@ -139,40 +141,125 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
         f0 = setup.f0
         baselines = {"open_loop": lambda t: np.tile(f0[:, None], (1, np.size(t)))}
     true = bind(plant_problem(problem))  # the plant's crane, bound once like the model's
-    progress("closed loop ...")
+    progress(f"closed loop ({settings.solver}) ...")
     start = time.perf_counter()
     loop = run_closed_loop(setup, reference, realtime=realtime, true=true)
     wall = time.perf_counter() - start
     trajectories = {"closed_loop": with_steady(loop.trajectory, true)}
+    progress("closed loop (lqr) ...")
+    lqr = run_closed_loop(setup, reference, solver="lqr", realtime=realtime, true=true)
+    trajectories["lqr"] = with_steady(lqr.trajectory, true)
     for key, f_of_t in baselines.items():
         progress(f"open loop: {key} ...")
         trajectories[key] = with_steady(open_loop(problem, f_of_t, true=true), true)
+    m_true = float(true.problem.crane.m)
     metrics = {
-        key: {**compute_metrics(tr, hold_start=T), **scenario_metrics(problem, tr, reference)}
+        key: {**compute_metrics(tr, hold_start=T),
+              **scenario_metrics(problem, tr, reference, T, m_true)}
         for key, tr in trajectories.items()
-    }
-    return {"loop": loop, "trajectories": trajectories, "metrics": metrics,
+    }  # fmt: skip
+    for key, run in (("closed_loop", loop), ("lqr", lqr)):
+        metrics[key].update(loop_metrics(run, problem.mpc.sample_time, m_true))
+    return {"loop": loop, "lqr_loop": lqr, "trajectories": trajectories, "metrics": metrics,
             "reference": reference, "wall_time_s": wall, "final_time": T}  # fmt: skip
+
+
+def check_events(problem: Problem) -> None:
+    """An end time that cuts an event short is a bad input (``mpc.t_end``, exit 2)."""
+    settings = problem.mpc
+    wind = problem.plant.wind if problem.plant else None
+    events = []
+    for name in ("gust_tangential", "gust_radial"):
+        gust = getattr(wind, name, None) if wind else None
+        if gust is not None:
+            end = gust.start + gust.duration
+            events.append((f"the {name.replace('_', ' ')} (ends at {end:g} s)", end))
+    if settings.track == "operator":
+        for key in ("slew", "hoist"):
+            for t in getattr(settings.operator, key):
+                events.append((f"the joystick step mpc.operator.{key}.{t}", float(t)))
+    if settings.track == "optimal":
+        events.append((f"the start-up (optimal.final_time = {problem.optimal.final_time:g} s)",
+                       float(problem.optimal.final_time)))  # fmt: skip
+    for what, end in events:
+        if end >= settings.t_end:
+            raise ProblemError(
+                "mpc.t_end", f"is {settings.t_end:g} s: it cuts {what} short; "
+                "expected a longer run (the metrics need the time after it)",
+            )  # fmt: skip
+
+
+def loop_metrics(loop: ClosedLoop, Ts: float, m_true: float) -> dict:
+    """A loop's own figures: steps, fallbacks, real time, the mass estimate's convergence."""
+    st = loop.step_times_s
+    fallbacks = sum(r.fallback for r in loop.steps)
+    timing = bool(st.max() < Ts and np.percentile(st, 99) < 0.5 * Ts)
+    out = {
+        "solver": loop.solver,
+        "step_time_median_s": float(np.median(st)),
+        "step_time_p99_s": float(np.percentile(st, 99)),
+        "step_time_max_s": float(st.max()),
+        "fallback_count": int(fallbacks),
+        "fallback_fraction": fallbacks / len(loop.steps),
+        "real_time": timing and fallbacks == 0,
+    }
+    if "m" in loop.estimated:
+        m_hat = loop.estimates["p"][loop.estimated.index("m")]
+        within = last_exit_time(loop.t, np.abs(m_hat - m_true) <= 0.05 * m_true)
+        out["mass_estimate"] = {
+            "true_kg": m_true, "initial_kg": float(m_hat[0]), "final_kg": float(m_hat[-1]),
+            "error_fraction": float(abs(m_hat[-1] - m_true) / m_true),
+            "within_5_percent_from_s": within,
+        }  # fmt: skip
+    return out
 
 
 def summary(problem: Problem, study: dict) -> dict:
     """Content of ``mpc.json``."""
     loop: ClosedLoop = study["loop"]
     st = loop.step_times_s
-    Ts = problem.mpc.sample_time
+    closed = study["metrics"]["closed_loop"]
     return {
         "problem": problem.name,
-        "sample_time_s": Ts,
+        "solver": problem.mpc.solver,
+        "sample_time_s": problem.mpc.sample_time,
+        "intervals": int(round(horizon_of(problem, problem.mpc) / problem.mpc.sample_time))
+        if problem.mpc.solver == "rti" else int(problem.mpc.intervals),
         "step_times_s": st.tolist(),
-        "step_time_median_s": float(np.median(st)),
-        "step_time_p99_s": float(np.percentile(st, 99)),
-        "step_time_max_s": float(st.max()),
-        "real_time": bool(st.max() < Ts and np.percentile(st, 99) < 0.5 * Ts),
+        "step_time_median_s": closed["step_time_median_s"],
+        "step_time_p99_s": closed["step_time_p99_s"],
+        "step_time_max_s": closed["step_time_max_s"],
+        "real_time": closed["real_time"],
         "iterations": [r.iterations for r in loop.steps],
         "failures": [k for k, r in enumerate(loop.steps) if not r.success],
         "fallbacks": [k for k, r in enumerate(loop.steps) if r.fallback],
+        "fallback_count": closed["fallback_count"],
+        "fallback_fraction": closed["fallback_fraction"],
         "overruns": loop.overruns,
         "closed_loop_wall_time_s": study["wall_time_s"],
         "calm_sway_rad": CALM_SWAY,
         "metrics": study["metrics"],
-    }
+    }  # fmt: skip
+
+
+#: The largest share of a run's steps that may fall back before the run is a failure.
+MAX_FALLBACK_FRACTION = 0.05
+
+
+def verdict(data: dict) -> str | None:
+    """Why the closed loop did not do its job (``None``: it did): more than
+    :data:`MAX_FALLBACK_FRACTION` of the steps fell back, or the commanded motion was not
+    reached."""
+    closed, n = data["metrics"]["closed_loop"], len(data["step_times_s"])
+    reasons = []
+    if closed["fallback_fraction"] > MAX_FALLBACK_FRACTION:
+        reasons.append(f"{closed['fallback_count']} of {n} steps fell back "
+                       f"(more than {MAX_FALLBACK_FRACTION:.0%})")  # fmt: skip
+    if not closed["motion_reached"]:
+        c = closed
+        reasons.append(
+            f"the commanded motion was not reached (column speed {c['speed_reached_rad_s']:.4g}"
+            f" rad/s for {c['speed_asked_rad_s']:.4g}, lowering "
+            f"{c['hoist_speed_reached_m_s']:.4g} m/s for {c['hoist_speed_asked_m_s']:.4g})"
+        )  # fmt: skip
+    return "; ".join(reasons) or None

@@ -1,16 +1,24 @@
 """The closed-loop study's numbers, files and figures (the verb is :mod:`cranectl.cli.mpc`).
 
-Scenario metrics (beside :func:`cranectl.analysis.metrics.compute_metrics`):
+Scenario metrics (beside :func:`cranectl.analysis.metrics.compute_metrics`), all about the
+plant's steady lean under the steady wind, ``ν_t,lean = −F_t/(m g)`` (true mass), where
+there is one:
 
+* ``lean_rad``; ``residual_radial_sway_rad`` and ``residual_tangential_sway_rad``: the
+  components of the residual sway after ``hold_start`` (the planned motion's end; else the
+  run's last third), radial about the steady centrifugal position, tangential about the
+  lean; ``residual_sway_about_lean_rad`` their largest ``√(Δν_r² + Δν_t²)``;
 * ``gust_recovery_s``: after the tangential gust's end, the time until ``|ν_t − ν_t,end|``
   stays ≤ 1e-3 rad (``ν_t,end``: the mean over the run's last 2 s), against
   ``pendulum_period_s``;
+* speed tracking: ``speed_asked_rad_s`` (the last commanded column speed),
+  ``speed_reached_rad_s`` (the mean over the run's last 2 s), ``speed_error_fraction``
+  (their difference over the command, or over the largest command for a stop) and
+  ``motion_reached`` (that error ≤ 5 %), the same for the lowering speed (``hoist_speed_*``, m/s);
 * ``operator_steps``: per joystick step of the slewing speed, when the column speed reached
   the new value (within 5 % of it, or of the largest command for a stop), when the sway
-  ``√((ν_r − z φ̇²/g)² + ν_t²)`` stayed ≤ 1e-3 rad after that, and the largest speed error
-  until the next step as a fraction of the command;
-* ``residual_radial_sway_rad`` and ``residual_tangential_sway_rad``: the components of the
-  residual sway over the run's last third (radial: about the steady centrifugal position).
+  ``√((ν_r − z φ̇²/g)² + (ν_t − ν_t,lean)²)`` stayed ≤ 1e-3 rad after that, and the largest
+  speed error until the next step as a fraction of the command.
 """
 
 from __future__ import annotations
@@ -27,15 +35,27 @@ from ..simulation.trajectory import Trajectory
 SPEED_BAND = 0.05
 
 
-def scenario_metrics(problem: Problem, tr: Trajectory, reference) -> dict:
+def lean(problem: Problem, m: float) -> float:
+    """The plant's steady tangential lean ``−F_t/(m g)`` under the steady wind [rad]."""
+    wind = problem.plant.wind if problem.plant else None
+    return -(wind.tangential if wind else 0.0) / (m * problem.crane.g)
+
+
+def scenario_metrics(problem: Problem, tr: Trajectory, reference, hold_start=None,
+                     m_true: float | None = None) -> dict:  # fmt: skip
     """The scenario metrics of the module docstring for one trajectory."""
     t = tr.t
-    last = t >= t[0] + 2 * (t[-1] - t[0]) / 3
+    start = hold_start if hold_start is not None else t[0] + 2 * (t[-1] - t[0]) / 3
+    last = t >= start - 1e-12
     nu_r_ss = tr.steady.get("nu_r", 0.0)
+    nu_lean = lean(problem, m_true or problem.crane.m)
+    d_r, d_t = tr["nu_r"][last] - nu_r_ss, tr["nu_t"][last] - nu_lean
     out = {
         "pendulum_period_s": problem.pendulum_period,
-        "residual_radial_sway_rad": float(np.max(np.abs(tr["nu_r"][last] - nu_r_ss))),
-        "residual_tangential_sway_rad": float(np.max(np.abs(tr["nu_t"][last]))),
+        "lean_rad": nu_lean,
+        "residual_radial_sway_rad": float(np.max(np.abs(d_r))),
+        "residual_tangential_sway_rad": float(np.max(np.abs(d_t))),
+        "residual_sway_about_lean_rad": float(np.max(np.hypot(d_r, d_t))),
     }
     wind = problem.plant.wind if problem.plant else None
     if wind is not None and wind.gust_tangential is not None:
@@ -45,14 +65,34 @@ def scenario_metrics(problem: Problem, tr: Trajectory, reference) -> dict:
         calm = last_exit_time(t[after], np.abs(tr["nu_t"][after] - steady) <= CALM_SWAY)
         out["gust_end_s"] = end
         out["gust_recovery_s"] = None if calm is None else calm - end
+    out.update(_speed_tracking(tr, reference))
     if reference.steps and not reference.track_frequencies:
-        out["operator_steps"] = _operator_steps(problem, tr, reference)
+        out["operator_steps"] = _operator_steps(problem, tr, reference, nu_lean)
     return out
 
 
-def _operator_steps(problem: Problem, tr: Trajectory, reference) -> list[dict]:
+def _speed_tracking(tr: Trajectory, reference) -> dict:
+    """The speeds reached at the end against the last ones asked (module docstring)."""
+    end = tr.t >= tr.t[-1] - 2.0
+    out = {}
+    for key, row, signal, unit in (("speed", 0, "phi_dot", "rad_s"),
+                                   ("hoist_speed", 1, "u_dot", "m_s")):  # fmt: skip
+        asked = float(reference.values[row, -1])
+        biggest = float(np.max(np.abs(reference.values[row])))
+        reached = float(np.mean(tr[signal][end]))
+        error = abs(reached - asked) / (abs(asked) or biggest or 1.0)
+        out[f"{key}_asked_{unit}"] = asked
+        out[f"{key}_reached_{unit}"] = reached
+        out[f"{key}_error_fraction"] = error
+        out[f"{key}_reached_ok"] = bool(error <= SPEED_BAND or (not biggest and not asked))
+    out["motion_reached"] = bool(out["speed_reached_ok"] and out["hoist_speed_reached_ok"])
+    return out
+
+
+def _operator_steps(problem: Problem, tr: Trajectory, reference, nu_lean: float) -> list[dict]:
     t, omega = tr.t, tr["phi_dot"]
-    sway = np.hypot(tr["nu_r"] - problem.crane.z * omega**2 / problem.crane.g, tr["nu_t"])
+    radial = tr["nu_r"] - problem.crane.z * omega**2 / problem.crane.g
+    sway = np.hypot(radial, tr["nu_t"] - nu_lean)
     times = list(reference.steps) + [float(t[-1])]
     v_max = float(np.max(np.abs(reference.values[0]))) or 1.0
     rows = []
@@ -111,38 +151,114 @@ def controls_csv(loop) -> str:
     })  # fmt: skip
 
 
+def _gust_window(problem: Problem, *axes) -> None:
+    """Shade the tangential gust on each axis (labelled on the first)."""
+    wind = problem.plant.wind if problem.plant else None
+    gust = wind.gust_tangential if wind else None
+    if gust is None:
+        return
+    for k, ax in enumerate(axes):
+        ax.axvspan(gust.start, gust.start + gust.duration, color="0.85", zorder=0,
+                   label="gust" if k == 0 else None)  # fmt: skip
+
+
 def figures(problem: Problem, study: dict) -> dict[str, Figure]:
-    """Plant vs estimate, sway per strategy, commands, step times against the sample time."""
-    loop, trs = study["loop"], study["trajectories"]
-    tr = trs["closed_loop"]
-    fig1 = Figure(figsize=(9, 6))
-    axes = fig1.subplots(2, 2)
+    """Plant vs estimate, sway per strategy (about the lean), speed, commands, the load-mass
+    estimate, step times against the sample time."""
+    out = {
+        "estimate": _estimate_figure(problem, study),
+        "sway": _sway_figure(problem, study),
+        "commands": _commands_figure(problem, study),
+        "step_times": _steps_figure(problem, study),
+    }
+    if "m" in study["loop"].estimated:
+        out["mass"] = _mass_figure(problem, study)
+    return out
+
+
+def _estimate_figure(problem: Problem, study: dict) -> Figure:
+    loop, tr = study["loop"], study["trajectories"]["closed_loop"]
+    fig = Figure(figsize=(9, 6))
+    axes = fig.subplots(2, 2)
+    labels = {"phi_dot": "column speed φ̇ [rad/s]", "phi": "column angle φ [rad]",
+              "x": "load radius x [m]", "u": "rope length u [m]"}  # fmt: skip
     for ax, (k, name) in zip(
         axes.ravel(), ((8, "phi_dot"), (2, "phi"), (4, "x"), (5, "u")), strict=True
     ):
         ax.plot(tr.t, tr[name], label="plant")
         ax.plot(loop.t, loop.estimates["x"][k], "--", label="estimate")
-        ax.set_title(name)
+        ax.set_title(labels[name])
+        ax.set_xlabel("t [s]")
     axes[0, 0].legend()
-    fig2 = Figure(figsize=(9, 6))
-    ax_t, ax_r = fig2.subplots(2, 1, sharex=True)
-    for key, t in trs.items():
-        ax_t.plot(t.t, t["nu_t"], label=key)
-        ax_r.plot(t.t, t["nu_r"], label=key)
-    ax_t.set_ylabel("nu_t [rad]")
-    ax_r.set_ylabel("nu_r [rad]")
-    ax_r.set_xlabel("t [s]")
-    ax_t.legend()
-    fig3 = Figure(figsize=(9, 4))
-    ax = fig3.subplots()
-    ax.plot(loop.t, loop.references.T, label=["f1", "f2"])
-    ax.set_ylabel("converter references [Hz]")
-    fig4 = Figure(figsize=(9, 4))
-    ax = fig4.subplots()
-    Ts = problem.mpc.sample_time
-    ax.plot(loop.t, loop.step_times_s, ".", label="step time")
-    ax.axhline(Ts, color="r", label="sample time")
-    ax.axhline(0.5 * Ts, color="r", ls="--", label="half the sample time")
-    ax.set_ylabel("[s]")
+    fig.suptitle(f"{problem.name}: plant and estimate ({problem.mpc.solver} closed loop)")
+    fig.tight_layout()
+    return fig
+
+
+def _sway_figure(problem: Problem, study: dict) -> Figure:
+    fig = Figure(figsize=(9, 7))
+    ax_t, ax_r, ax_v = fig.subplots(3, 1, sharex=True)
+    nu_lean = study["metrics"]["closed_loop"]["lean_rad"]
+    for key, t in study["trajectories"].items():
+        ax_t.plot(t.t, 1e3 * (t["nu_t"] - nu_lean), label=key)
+        ax_r.plot(t.t, 1e3 * (t["nu_r"] - t.steady.get("nu_r", 0.0)), label=key)
+        ax_v.plot(t.t, t["phi_dot"], label=key)
+    ax_t.set_ylabel("ν_t − lean [mrad]")
+    ax_r.set_ylabel("ν_r − steady [mrad]")
+    ax_v.set_ylabel("φ̇ [rad/s]")
+    ax_v.plot(study["reference"].t, study["reference"].values[0], "k:", label="asked")
+    ax_v.set_xlabel("t [s]")
+    _gust_window(problem, ax_t, ax_r, ax_v)
+    ax_t.legend(fontsize="small", ncol=2)
+    ax_v.legend(fontsize="small", ncol=2)
+    ax_t.set_title(f"{problem.name}: sway about the steady lean ({1e3 * nu_lean:.2f} mrad) "
+                   "and column speed per strategy")  # fmt: skip
+    fig.tight_layout()
+    return fig
+
+
+def _commands_figure(problem: Problem, study: dict) -> Figure:
+    loop = study["loop"]
+    fig = Figure(figsize=(9, 4))
+    ax = fig.subplots()
+    ax.plot(loop.t, loop.references[0], label="f1 (slewing)")
+    ax.plot(loop.t, loop.references[1], label="f2 (hoist)")
+    ax.set_ylabel("converter reference [Hz]")
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"{problem.name}: the {problem.mpc.solver} closed loop's converter references")
+    _gust_window(problem, ax)
     ax.legend()
-    return {"estimate": fig1, "sway": fig2, "commands": fig3, "step_times": fig4}
+    return fig
+
+
+def _steps_figure(problem: Problem, study: dict) -> Figure:
+    loop, Ts = study["loop"], problem.mpc.sample_time
+    fig = Figure(figsize=(9, 4))
+    ax = fig.subplots()
+    ax.plot(loop.t, 1e3 * loop.step_times_s, ".", label="step time")
+    fb = [k for k, r in enumerate(loop.steps) if r.fallback]
+    if fb:
+        ax.plot(loop.t[fb], 1e3 * loop.step_times_s[fb], "rx", label=f"fallback ({len(fb)})")
+    ax.axhline(1e3 * Ts, color="r", label="sample time")
+    ax.axhline(0.5e3 * Ts, color="r", ls="--", label="half the sample time")
+    ax.set_ylabel("[ms]")
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"{problem.name}: {problem.mpc.solver} step times (update + feedback)")
+    ax.legend()
+    return fig
+
+
+def _mass_figure(problem: Problem, study: dict) -> Figure:
+    loop = study["loop"]
+    fig = Figure(figsize=(9, 4))
+    ax = fig.subplots()
+    ax.plot(loop.t, loop.estimates["p"][loop.estimated.index("m")], label="estimate")
+    me = study["metrics"]["closed_loop"].get("mass_estimate", {})
+    if me:
+        ax.axhline(me["true_kg"], color="k", ls=":", label="plant")
+    ax.axhline(problem.crane.m, color="0.5", ls="--", label="nominal (the model's)")
+    ax.set_ylabel("load mass [kg]")
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"{problem.name}: the load mass learnt online")
+    ax.legend()
+    return fig
