@@ -8,7 +8,10 @@ libraries). Per repeat every contender solves cold once, then warm (from its own
 solution) for the load +10 % (``crane.m=2200``); the contenders alternate so a busy
 machine slows all alike. Reported: IPOPT's wall time (``solve_time_s``), iterations, the
 full-model IDAS re-simulation's metrics of each optimum (the published numbers, whichever
-model was solved), and the ratio of each solve time to the full-model collocation's.
+model was solved), and the ratio of each solve time to the full-model collocation's (in
+the same derivative mode, and on the virtual machine: ``cranectl optimize``'s default).
+The contenders are IPOPT on both models and the Gauss-Newton SQP with HPIPM
+(``optimal.solver: sqp``, :mod:`cranectl.transcription.gauss_newton`) on the control model.
 """
 
 from __future__ import annotations
@@ -27,6 +30,11 @@ CONTENDERS = {
     "control model, multiple shooting": (
         "optimal.model=control",
         "optimal.transcription=multiple_shooting",
+    ),
+    "control model, multiple shooting, Gauss-Newton SQP": (
+        "optimal.model=control",
+        "optimal.transcription=multiple_shooting",
+        "optimal.solver=sqp",
     ),
 }
 WARM = "crane.m=2200"
@@ -80,6 +88,16 @@ def report(rows: list[dict], N: int) -> str:
                "resim. residual sway [mrad]", "resim. peak M_el1 [kN·m]", "polish"]  # fmt: skip
     text = table(headers, out, f"Start-up OCP, N = {N}, side by side in one run")
     control = next(r for r in rows if r["name"].startswith("control"))
+    sqp = [r for r in rows if "SQP" in r["name"]]
+    for r in sqp:
+        st = r["result"].solution.stats
+        text += (
+            f"\n\nSQP ({_mode(r)}) per iteration: step |Δw|∞ "
+            + ", ".join(f"{v:.1e}" for v in st["step"])
+            + "; merit "
+            + ", ".join(f"{v:.6g}" for v in st["merit"])
+            + f"; linearisation {fmt_time(st['t_wall_linearise'])}, QPs {fmt_time(st['t_wall_qp'])}"
+        )
     a = _agreement(control["result"])
     return text + (
         f"\n\ncontrol model vs full model on the control optimum's references (IDAS both): "

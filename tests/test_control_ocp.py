@@ -115,3 +115,26 @@ def test_polish_gives_the_full_models_optimum_where_the_bound_is_not_met(referen
     peak = "peak_elastic_torque_slew_Nm"
     assert result.metrics[peak] == pytest.approx(reference.metrics[peak], rel=2e-3)
     assert result.solution.cost == pytest.approx(reference.solution.cost, rel=1e-4)
+
+
+@pytest.mark.slow
+def test_the_gauss_newton_sqp_reaches_ipopts_optimum_of_the_same_nlp():
+    """optimal.solver: sqp (Gauss-Newton, HPIPM, merit line search) on the control model's
+    shooting NLP against IPOPT on the same NLP: the same cost, states, controls and
+    re-simulated metrics; the residuals its Hessian comes from are the statement's cost."""
+    sqp = Optimizer(
+        _problem(*CONTROL, "optimal.solver=sqp", "optimal.solver_options.compile=false"),
+        verbose=False,
+    ).solve()
+    ipopt = Optimizer(_problem(*CONTROL, "optimal.ipopt.tol=1.0e-10"), verbose=False).solve()
+    a, b = sqp.solution, ipopt.solution
+    assert a.success and b.success
+    assert a.iterations < 15  # measured 7 (IPOPT 17-21)
+    assert a.cost == pytest.approx(b.cost, rel=1e-6)
+    scale = np.maximum(np.ptp(b.x_grid, axis=1), np.max(np.abs(b.x_grid), axis=1))[:, None]
+    assert np.max(np.abs(a.x_grid - b.x_grid) / scale) < 1e-3
+    np.testing.assert_allclose(a.u, b.u, atol=1e-3 * np.ptp(b.u))
+    for key in ("residual_sway_rad", "peak_elastic_torque_slew_Nm", "energy_slew_J"):
+        assert sqp.metrics[key] == pytest.approx(ipopt.metrics[key], rel=1e-3, abs=1e-7)
+    history = sqp.solver_summary()["sqp_iterations"]
+    assert len(history["merit"]) == a.iterations

@@ -15,6 +15,10 @@ time): the end equilibrium's relative positions ``α − φ``, ``ψ − φ``, ``
 ``φ̇``, ``ψ̇``, ``ẋ`` (all with the slope in ``u`` of :func:`.terminal.end_targets`) and the
 references; the drive speed and the rope rate follow from those on the control model.
 
+The cost is stated once, as residuals (``least_squares``): the stage cost is
+:math:`\tfrac12\|r\|^2` of its weighted terms, the terminal cost the peak's linear weight,
+the Gauss-Newton form the SQP (``optimal.solver: sqp``) linearises.
+
 Fixed final time only (start-up, braking, cycle). An optimum on this model is always
 re-simulated on the full model (:mod:`.optimizer`).
 """
@@ -29,7 +33,15 @@ import numpy as np
 from ..errors import ProblemError
 from ..model.reduced import ReducedModel, build_reduced_model
 from ..problem import Problem, Setup, bind
-from ..transcription import OCP, Collocation, ControlRate, Guess, OCPResult
+from ..transcription import (
+    OCP,
+    Collocation,
+    ControlRate,
+    Guess,
+    LeastSquares,
+    OCPResult,
+    half_squares,
+)
 from . import parameters
 from .guess import ramp_guess
 from .parameters import Fields, open_loop_fields
@@ -76,6 +88,8 @@ class ControlCraneOCP:
     row_names: dict[str, tuple[str, ...]]
     model: ReducedModel
     fields: Fields
+    #: The costs in Gauss-Newton form (stage residuals, the peak's linear terminal term).
+    least_squares: LeastSquares | None = None
     ocp_model = "control"
 
     def numbers(self, setup: Setup) -> CraneNumbers:
@@ -152,13 +166,20 @@ def build_control_ocp(problem: Problem | Setup) -> ControlCraneOCP:
     if lim.elastic_torque_slew:
         rows.append(y.M_el1 / lim.elastic_torque_slew)
         lb, ub = [*lb, -1.0], [*ub, 1.0]
-    stage = (
-        wt.sway_rate * (sway["nu_r_dot"] ** 2 + sway["nu_t_dot"] ** 2) / _NU_DOT_0**2
-        + wt.elastic * ((y.alpha_dot - y.phi_dot) / _OMEGA_0) ** 2
-        + wt.torque * ((y.M_el1 - parameters.get(Ps, "M_ref")) / _TORQUE_0) ** 2
-        + wt.smoothness * ca.sumsqr(w) / _FDOT_0**2
-    ) / opt.final_time
+    # The stage cost's terms as one residual, L = ½‖r‖² (a term c·e² is √(2c)·e): the SQP's
+    # Gauss-Newton Hessian (optimal.solver: sqp) is JᵀJ of exactly these terms.
+    terms = [
+        (wt.sway_rate, sway["nu_r_dot"] / _NU_DOT_0),
+        (wt.sway_rate, sway["nu_t_dot"] / _NU_DOT_0),
+        (wt.elastic, (y.alpha_dot - y.phi_dot) / _OMEGA_0),
+        (wt.torque, (y.M_el1 - parameters.get(Ps, "M_ref")) / _TORQUE_0),
+        (wt.smoothness, w / _FDOT_0),
+    ]
+    r = ca.vertcat(*(np.sqrt(2.0 * c / opt.final_time) * e for c, e in terms))
+    residual = ca.Function("r", [X, w, Ps], [r])
     T = ca.SX.sym("T")
+    peak_cost = ca.Function("Phi_lin", [X, Ps], [wt.peak_torque * peak / _TORQUE_0])
+    least_squares = LeastSquares(stage=residual, terminal_linear=peak_cost)
     x_init = model.from_full(parameters.get(Ps, "X_init")[:12], p)
     initial = ca.vertcat(x_init, parameters.get(Ps, "X_init")[12:14])
     x_lb, x_ub = np.full(_NX + 3, -np.inf), np.full(_NX + 3, np.inf)
@@ -173,8 +194,8 @@ def build_control_ocp(problem: Problem | Setup) -> ControlCraneOCP:
     statement = OCP(
         dynamics=dynamics,
         T=opt.final_time,
-        stage_cost=ca.Function("L", [X, w, Ps], [stage]),
-        terminal_cost=ca.Function("Phi", [X, Ps, T], [wt.peak_torque * peak / _TORQUE_0]),
+        stage_cost=half_squares(residual, "L"),
+        terminal_cost=ca.Function("Phi", [X, Ps, T], [peak_cost(X, Ps)]),
         path=ca.Function("g", [X, w, Ps, Xdot], [ca.vertcat(*rows)]),
         path_lb=np.array(lb),
         path_ub=np.array(ub),
@@ -202,7 +223,9 @@ def build_control_ocp(problem: Problem | Setup) -> ControlCraneOCP:
     }
     guess = _guess(model, setup, method.N)
     fields = open_loop_fields(setup.model)
-    return ControlCraneOCP(statement, P, setup.X_init, guess, opt, method, row_names, model, fields)
+    return ControlCraneOCP(
+        statement, P, setup.X_init, guess, opt, method, row_names, model, fields, least_squares
+    )
 
 
 def _terminal(opt, model: ReducedModel, X, w, Ps, Xdot) -> tuple[ca.Function, tuple]:

@@ -9,6 +9,7 @@ re-simulation by :mod:`cranectl.analysis.metrics`.
 from __future__ import annotations
 
 import io
+import logging
 import math
 import os
 import time
@@ -21,12 +22,15 @@ from ..errors import OCPError, ProblemError
 from ..problem import Problem, Setup, bind
 from ..simulation.trajectory import breakpoint_csv
 from ..transcription import MultipleShooting, OCPResult, Transcription
+from ..transcription.gauss_newton import GaussNewtonSqp, SqpOptions
 from ..transcription.shooting import RK4_REAL_LIMIT, rk4_step_ratio
 from .control_statement import build_control_ocp, largest_eigenvalue
 from .polish import polished
 from .resimulation import OptimalResult, resimulate, resimulated
 from .statement import CraneNumbers, CraneOCP, build_crane_ocp
 from .terminal import settings
+
+LOG = logging.getLogger(__name__)
 
 __all__ = [
     "CRANE_WARM_START", "OptimalResult", "Optimizer", "WarmStart", "commands_csv",
@@ -99,16 +103,19 @@ class Optimizer:
             method = MultipleShooting(N=method.N, substeps=_substeps(self.crane_ocp))
             _check_rk4_steps(self.crane_ocp, self.numbers, method, opt.final_time)
         try:
-            self.transcription = Transcription(
-                self.crane_ocp.ocp,
-                method,
-                options,
-                verbose=verbose,
-                warm_start_options=CRANE_WARM_START if ipopt else None,
-                parallel=threads if threads is not None else _default_threads(),
-                compile=compile,
-                solver=opt.solver,
-            )
+            if opt.solver == "sqp" and opt.transcription == "multiple_shooting":
+                self.transcription = _gauss_newton(self.crane_ocp, method, compile)
+            else:
+                self.transcription = Transcription(
+                    self.crane_ocp.ocp,
+                    method,
+                    options,
+                    verbose=verbose,
+                    warm_start_options=CRANE_WARM_START if ipopt else None,
+                    parallel=threads if threads is not None else _default_threads(),
+                    compile=compile,
+                    solver=opt.solver,
+                )
         except CompileError as exc:
             raise ProblemError("--compile", str(exc)) from None
         self.build_time_s = time.perf_counter() - start
@@ -164,6 +171,29 @@ class Optimizer:
             return self.transcription.rti_step(P, previous, shift=shift)
         except ValueError as exc:
             raise ProblemError("optimal.solver", str(exc)) from None
+
+
+def _gauss_newton(cocp: CraneOCP, method: MultipleShooting, compile: bool) -> GaussNewtonSqp:
+    """The Gauss-Newton SQP (:mod:`cranectl.transcription.gauss_newton`) on the statement's
+    least squares; ``optimal.solver_options`` are its :class:`SqpOptions`."""
+    lsq = getattr(cocp, "least_squares", None)
+    if lsq is None:
+        raise ProblemError(
+            "optimal.solver",
+            "is 'sqp' on multiple shooting, a Gauss-Newton SQP: it needs the cost as least "
+            "squares, which the control model's statement has (optimal.model: control)",
+        )
+    try:
+        options = SqpOptions.from_mapping(cocp.settings.solver_options)
+    except (KeyError, TypeError) as exc:
+        raise ProblemError("optimal.solver_options", str(exc).strip("'\"")) from None
+    if compile or not options.compile:
+        return GaussNewtonSqp(cocp.ocp, method, lsq, options, compile=compile)
+    try:  # compiled by default; without a compiler, CasADi's virtual machine
+        return GaussNewtonSqp(cocp.ocp, method, lsq, options, compile=True)
+    except CompileError as exc:
+        LOG.warning("%s; the SQP runs on CasADi's virtual machine", exc)
+        return GaussNewtonSqp(cocp.ocp, method, lsq, options, compile=False)
 
 
 def state_ocp(setup: Setup) -> CraneOCP:

@@ -90,8 +90,21 @@ class OptimalResult:
             "resimulation_time_s": self.resimulation_time_s,
             "max_relative_deviation": max(self.deviation.values()),
             "relative_deviation_per_state": self.deviation,
+            **_iterations(s.stats),
             **self.stats,  # e.g. minimum time's rounds, a robust OCP's scenarios
         }
+
+
+#: Per-iteration records of the Gauss-Newton SQP (:mod:`cranectl.transcription.gauss_newton`).
+_SQP_HISTORY = ("merit", "cost", "infeasibility", "stationarity", "step", "alpha", "penalty",
+                "qp_iterations")  # fmt: skip
+
+
+def _iterations(stats: dict) -> dict:
+    """The SQP's iteration history for ``solver.json`` (``sqp_iterations``), if it has one."""
+    if "merit" not in stats:
+        return {}
+    return {"sqp_iterations": {k: list(stats[k]) for k in _SQP_HISTORY if k in stats}}
 
 
 def resimulated(

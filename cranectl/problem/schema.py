@@ -296,7 +296,11 @@ class Optimal:
     ipopt: dict = field(default_factory=dict, metadata={"doc": "extra IPOPT options"})
     solver: Literal["ipopt", "fatrop", "sqp"] = field(
         default="ipopt",
-        metadata={"doc": "NLP solver: IPOPT (MUMPS), Fatrop or SQP with HPIPM (stage order)"},
+        metadata={
+            "doc": "NLP solver: IPOPT (MUMPS), Fatrop, or SQP with HPIPM (stage order; on "
+            "multiple shooting the Gauss-Newton SQP with a merit line search, which needs the "
+            "control model's least-squares cost)"
+        },
     )
     model: Literal["full", "control"] = field(
         default="full",
@@ -318,7 +322,11 @@ class Optimal:
     )
     solver_options: dict = field(
         default_factory=dict,
-        metadata={"doc": "options of the fatrop or sqp backend (sqpmethod's for sqp)"},
+        metadata={
+            "doc": "options of the fatrop or sqp backend (on multiple shooting the Gauss-Newton "
+            "SQP's: max_iter, tol_step, tol_pr, tol_du, armijo, min_alpha, qp_solver, "
+            "qp_options, compile; sqpmethod's on collocation)"
+        },
     )
     robust: Robust | None = field(
         default=None, metadata={"doc": "scenario cranes of a robust start-up (none: nominal)"}

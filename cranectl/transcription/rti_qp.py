@@ -56,19 +56,24 @@ _RK4_WEIGHTS = (1 / 6, 2 / 6, 2 / 6, 1 / 6)
 
 @dataclass(frozen=True, eq=False)
 class LeastSquares:
-    r"""The costs as residuals: :math:`L = \tfrac12\|r(x, u, p)\|^2`,
-    :math:`\Phi = \tfrac12\|r_f(x, p)\|^2`.
+    r"""The costs in Gauss-Newton form: :math:`L = \tfrac12\|r(x, u, p)\|^2`,
+    :math:`\Phi = \tfrac12\|r_f(x, p)\|^2 + \ell_f(x, p)` with :math:`\ell_f` linear in
+    :math:`x` (e.g. the weight of a min-max's peak state): its Hessian is zero, so the
+    Gauss-Newton Hessian neglects nothing of it, and its gradient enters the QP exactly.
 
     Parameters
     ----------
     stage
         ``r(x, u, p) -> vector``; ``None`` for no stage cost.
     terminal
-        ``r_f(x, p) -> vector``; ``None`` for no terminal cost.
+        ``r_f(x, p) -> vector``; ``None`` for no squares in the terminal cost.
+    terminal_linear
+        ``ℓ_f(x, p) -> scalar``, affine in ``x`` (checked); ``None`` for none.
     """
 
     stage: ca.Function | None = None
     terminal: ca.Function | None = None
+    terminal_linear: ca.Function | None = None
 
 
 def half_squares(residual: ca.Function, name: str) -> ca.Function:
@@ -78,31 +83,49 @@ def half_squares(residual: ca.Function, name: str) -> ca.Function:
     return ca.Function(name, args, [0.5 * ca.sumsqr(residual(*args))])
 
 
-def check_statement(ocp: OCP, method: MultipleShooting, lsq: LeastSquares) -> None:
-    """Refuse what the stage-structured QP cannot hold, by name; check the residuals."""
+def check_statement(
+    ocp: OCP,
+    method: MultipleShooting,
+    lsq: LeastSquares,
+    *,
+    initial_rows: bool = False,
+    who: str = "the real-time iteration",
+) -> None:
+    """Refuse what the stage-structured QP cannot hold, by name; check the residuals.
+
+    ``initial_rows``: the solver puts ``initial`` rows at stage 0 (the SQP of
+    :mod:`.gauss_newton`); the real-time iteration fixes the initial state in its feedback.
+    """
     if method.name != "multiple_shooting":
-        raise ValueError("the real-time iteration needs the multiple_shooting transcription")
+        raise ValueError(f"{who} needs the multiple_shooting transcription")
     refused = {
         "free final time": ocp.free_time,
         "control_rate (couples neighbouring stages: make the control a state)": (
             ocp.control_rate is not None
         ),
-        "initial (the initial state is fixed by the feedback)": ocp.initial is not None,
+        "initial (the initial state is fixed by the feedback)": (
+            ocp.initial is not None and not initial_rows
+        ),
     }
     for what, present in refused.items():
         if present:
-            raise ValueError(f"the real-time iteration cannot take {what}")
+            raise ValueError(f"{who} cannot take {what}")
     if ocp.terminal is not None:
         inputs = [1, 3] if takes_xdot(ocp.terminal) else [1]
         if any(ocp.terminal.jac_sparsity(0, i).nnz() for i in inputs):
-            raise ValueError("the real-time iteration needs terminal rows of the state alone")
+            raise ValueError(f"{who} needs terminal rows of the state alone")
+    if lsq.terminal_linear is not None:
+        lin = lsq.terminal_linear
+        x, p = ca.SX.sym("x", ocp.nx), ca.SX.sym("p", ocp.n_p)
+        if lin.numel_out(0) != 1 or ca.hessian(lin(x, p), x)[0].nnz():
+            raise ValueError("terminal_linear must be a scalar affine in the state")
     rng = np.random.default_rng(0)
     pairs = [
-        ("stage_cost", ocp.stage_cost, lsq.stage),
-        ("terminal_cost", ocp.terminal_cost, lsq.terminal),
+        ("stage_cost", ocp.stage_cost, lsq.stage, None),
+        ("terminal_cost", ocp.terminal_cost, lsq.terminal, lsq.terminal_linear),
     ]
-    for name, cost, residual in pairs:
-        if (cost is None) != (residual is None):
+    for name, cost, residual, linear in pairs:
+        if (cost is None) != (residual is None and linear is None):
             raise ValueError(f"{name} needs its least-squares residual (and only with one)")
         if cost is None:
             continue
@@ -110,7 +133,11 @@ def check_statement(ocp: OCP, method: MultipleShooting, lsq: LeastSquares) -> No
         for _ in range(3):
             args = [rng.standard_normal(cost.sparsity_in(i).shape) for i in range(cost.n_in())]
             value = float(cost(*args))
-            ref = 0.5 * float(ca.sumsqr(residual(*args[: residual.n_in()])))
+            ref = 0.0
+            if residual is not None:
+                ref += 0.5 * float(ca.sumsqr(residual(*args[: residual.n_in()])))
+            if linear is not None:
+                ref += float(linear(*args[: linear.n_in()]))
             if abs(value - ref) > 1e-8 * (1.0 + abs(value)):
                 raise ValueError(f"{name} is not half the sum of squares of its residual")
 
@@ -168,7 +195,9 @@ def terminal_function(ocp: OCP, layout: Layout, lsq: LeastSquares):
     g = ca.vertcat(ca.SX(0, 1), *rows)
     R = lsq.terminal(xf, p) if lsq.terminal is not None else ca.SX(0, 1)
     J = ca.jacobian(R, x)
-    outs = [g, ca.jacobian(g, x), ca.mtimes(J.T, J), ca.mtimes(J.T, R), 0.5 * ca.sumsqr(R)]
+    lin = lsq.terminal_linear(xf, p) if lsq.terminal_linear is not None else ca.SX(0)
+    q = ca.mtimes(J.T, R) + ca.jacobian(lin, x).T  # the linear term: gradient, no curvature
+    outs = [g, ca.jacobian(g, x), ca.mtimes(J.T, J), q, 0.5 * ca.sumsqr(R) + lin]
     names = ["g", "C", "H", "q", "cost"]
     return ca.Function("rti_terminal", [x, p], [ca.densify(o) for o in outs], ["x", "p"], names)
 
