@@ -26,3 +26,9 @@ mpc:
   intervals: 25
   degree: 2
   compile: true
+  # The speed term light and the sway angle's deviation from its steady motion (the lean
+  # under the estimated wind, :mod:`cranectl.control.steady`) weighted: with sway-rate
+  # terms alone the controller held a quasi-static deflection after the gust.
+  weights:
+    speed: 0.01
+    sway: 2

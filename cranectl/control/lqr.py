@@ -6,10 +6,11 @@ to the column, with the converter references as states and their rates as inputs
 
 .. math:: e = (α − φ,\ ψ − φ,\ x,\ \dot φ,\ \dot ψ,\ \dot x,\ f_1,\ f_2),\qquad w = \dot f,
 
-``u`` held at its estimate. Linearised at the steady motion ``ē`` of the commanded speeds
-(:meth:`LqrController.target`), ``ė = A e + B w`` is sampled exactly with the rates held
-over a sample (``[A_d, B_d] = e^{[A, B; 0, 0] T_s}``, :func:`~.estimator.expm`), and the gain
-``K`` solves the discrete Riccati equation (:func:`dlqr`) of the cost
+``u`` held at its estimate (:mod:`.steady`). Linearised at the steady motion ``ē`` of the
+commanded speeds (:meth:`LqrController.target`), ``ė = A e + B w`` is sampled exactly with
+the rates held over a sample (``[A_d, B_d] = e^{[A, B; 0, 0] T_s}``,
+:func:`~.estimator.expm`), and the gain ``K`` solves the discrete Riccati equation
+(:func:`dlqr`) of the cost
 
 .. math:: \sum_k T_s\,\big(\|W^{1/2} C (e_k − e^*_k)\|^2 + w_m \|w_k\|^2\big)
 
@@ -17,7 +18,7 @@ with the MPC's weights on the same normalised outputs (``C = ∂(ν_r, ν_t, ν�
 α̇ − φ̇)/∂e``, the scales of :mod:`.rti_ocp`). The control is ``w_k = w^*_k − K(e_k −
 e^*_k)``, clipped to the frequency-rate limit, with the target ``e^*`` offset-free: the
 steady motion of the commanded speeds under the estimated wind and load, solved each step
-by Newton from the last one (:meth:`LqrController.target`), plus, while a planned motion is
+by Newton from the last one (:class:`~.steady.SteadyMotion`), plus, while a planned motion is
 tracked (``track: optimal``), the plan itself (the control model simulated under its
 references, nominal and calm) shifted by how much the estimate moves the final steady
 motion, with the plan's rates ``w^*`` as feedforward.
@@ -35,11 +36,9 @@ from .estimator import Estimate, expm, rk4
 from .ocp import _NU_DOT_0, _OMEGA_0, _V_0
 from .reference import Reference
 from .rti_ocp import _NU_0
+from .steady import REGULATED, SteadyMotion
 
-#: The regulated state's names (``d_alpha = α − φ``, ``d_psi = ψ − φ``).
-REGULATED = ("d_alpha", "d_psi", "x", "phi_dot", "psi_dot", "x_dot", "f1", "f2")
-#: The steady motion's unknowns: ``(α − φ, ψ − φ, x, f₁, f₂)`` at given speeds.
-_UNKNOWNS = (0, 1, 2, 6, 7)
+__all__ = ["REGULATED", "LqrController", "dlqr"]
 
 
 def dlqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, tol: float = 1e-12,
@@ -87,26 +86,18 @@ class LqrController:
         self.setup, self.model, self.settings, self.reference = setup, model, settings, reference
         self.Ts = float(settings.sample_time)
         self.rate_limit = float(setup.problem.optimal.limits.frequency_rate)
+        self.steady = SteadyMotion(model)
         self._build()
         self.K: np.ndarray | None = None
-        self._s: np.ndarray | None = None
         self._plan: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # ------------------------------------------------------------------ model pieces
     def _build(self) -> None:
-        m = self.model
-        e, w = ca.SX.sym("e", len(REGULATED)), ca.SX.sym("w", 2)
-        u, p, d = ca.SX.sym("u"), ca.SX.sym("p", m.n_p), ca.SX.sym("d", m.nd)
-        x = m.states.vertcat({"alpha": e[0], "phi": 0, "psi": e[1], "x": e[2], "u": u,
-                              "phi_dot": e[3], "psi_dot": e[4], "x_dot": e[5]})  # fmt: skip
-        f = e[6:8]
-        xd = m.state(m.f_disturbed(x, f, p, d))
-        s = m.state(x)
-        edot = ca.vertcat(xd.alpha - s.phi_dot, s.psi_dot - s.phi_dot, s.x_dot,
-                          xd.phi_dot, xd.psi_dot, xd.x_dot, w)  # fmt: skip
-        args = [e, w, u, p, d]
-        self._AB = ca.Function("AB", args, [ca.jacobian(edot, e), ca.jacobian(edot, w)])
-        y = m.output(m.outputs(x, f, p))
+        m, steady = self.model, self.steady
+        e, w, u, p, d = steady.symbols
+        edot = steady.edot(e, w, u, p, d)
+        self._AB = ca.Function("AB", [e, w, u, p, d], [ca.jacobian(edot, e), ca.jacobian(edot, w)])
+        y = m.output(steady.outputs(e, u, p))
         wt = self.settings.weights
         c = ca.vertcat(
             np.sqrt(wt.sway) * y.nu_r / _NU_0, np.sqrt(wt.sway) * y.nu_t / _NU_0,
@@ -117,15 +108,6 @@ class LqrController:
             np.sqrt(wt.elastic) * (y.alpha_dot - y.phi_dot) / _OMEGA_0,
         )  # fmt: skip
         self._C = ca.Function("C", [e, u, p], [ca.jacobian(c, e)])
-        # The steady motion: speeds (Ω, U) given, (α − φ, ψ − φ, x, f₁, f₂) unknown.
-        sv, spd = ca.SX.sym("s", len(_UNKNOWNS)), ca.SX.sym("speeds", 2)
-        es = ca.vertcat(sv[0], sv[1], sv[2], spd[0], spd[0], 0, sv[3], sv[4])
-        rs = ca.substitute(ca.vertcat(edot[:6], y.u_dot - spd[1]), ca.vertcat(e, w),
-                           ca.vertcat(es, ca.DM.zeros(2)))  # fmt: skip
-        rs = ca.vertcat(rs[0], rs[3:7])  # ψ − φ and x are at rest by construction
-        G = ca.Function("G", [sv, ca.vertcat(spd, u, p, d)], [rs])
-        self._steady = ca.rootfinder("lqr_steady", "newton", G, {"abstol": 1e-10, "max_iter": 50})
-        self._es = ca.Function("es", [sv, spd], [es])
         # The plan on the control model (state X = (x, f)), RK4 over a sample.
         X = ca.SX.sym("X", m.nx + m.nu)
         x_next = rk4(lambda z, ff: m.f_disturbed(z, ff, p, d), X[: m.nx], X[m.nx :], w,
@@ -134,22 +116,12 @@ class LqrController:
 
     def regulated(self, X: np.ndarray) -> np.ndarray:
         """``e`` of a control state with references ``X = (x, f)``."""
-        s = self.model.state(X[: self.model.nx])
-        return np.array([s.alpha - s.phi, s.psi - s.phi, s.x, s.phi_dot, s.psi_dot, s.x_dot,
-                         *X[self.model.nx :]])  # fmt: skip
+        return self.steady.relative(X)
 
     def target(self, speeds, est: Estimate) -> np.ndarray:
         """The steady motion ``e`` at column speed and lowering speed ``speeds`` under the
-        estimate's wind and load (Newton from the last one)."""
-        if self._s is None:
-            ps = self.model.params(est.p)
-            self._s = np.array([ps.M0 / ps.C1, 0.0, ps.z, *est.f])
-        u = float(self.model.state(est.x).u)
-        par = np.concatenate([np.asarray(speeds, float), [u], est.p, est.d])
-        s = np.array(self._steady(self._s, par)).ravel()
-        if np.all(np.isfinite(s)):
-            self._s = s
-        return np.array(self._es(self._s, speeds)).ravel()
+        estimate's wind and load (:class:`~.steady.SteadyMotion`)."""
+        return self.steady.target(speeds, est)
 
     def sampled(self, e_bar: np.ndarray, u: float, p: np.ndarray):
         """``(A_d, B_d)``: the linearisation at ``e_bar`` sampled with the rates held."""
@@ -177,9 +149,10 @@ class LqrController:
         k = int(np.argmax(np.abs(ref[0])))
         e_bar = self.target(ref[:2, k], est)
         self.K = self.gain(e_bar, float(self.model.state(est.x).u), est.p)
-        self._s = None
         if self.reference.track_frequencies:
             self._plan = self._simulate_plan(est)
+        else:
+            self.steady.target(ref[:2, 0], est, restart=True)
 
     def _simulate_plan(self, est: Estimate):
         """The plan's ``e`` and rates at the samples, and the nominal final target."""
@@ -195,8 +168,8 @@ class LqrController:
             X = np.array(self._sim(X, w[:, k], self.setup.p, d0)).ravel()
             e.append(self.regulated(X))
         nominal = Estimate(X[: self.model.nx], X[self.model.nx :], d0, self.setup.p)
-        final = self.target(self.reference.values[:2, -1], nominal)
-        self._s = None
+        final = self.steady.target(self.reference.values[:2, -1], nominal, restart=True)
+        self.steady.target(self.reference.values[:2, 0], est, restart=True)
         return np.array(e).T, w, final
 
     def step(self, t: float, est: Estimate) -> tuple[np.ndarray, StepRecord]:

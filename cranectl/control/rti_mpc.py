@@ -28,6 +28,7 @@ from .contract import StepRecord
 from .estimator import Estimate
 from .reference import Reference
 from .rti_ocp import build_rti_ocp
+from .steady import SteadyMotion
 
 
 class RtiController:
@@ -49,9 +50,10 @@ class RtiController:
                  horizon: float, fail_steps: frozenset[int] = frozenset()):  # fmt: skip
         self.setup, self.model, self.reference = setup, model, reference
         ocp, method, lsq, self.layout = build_rti_ocp(
-            setup, model, settings, horizon, reference.track_frequencies,
-            sway_reference=reference.sway is not None,
-        )  # fmt: skip
+            setup, model, settings, horizon, reference.track_frequencies, sway_reference=True
+        )
+        self.steady = SteadyMotion(model)
+        self._shift_nominal: np.ndarray | None = None
         self.rti = RealTimeIteration(ocp, method, lsq, compile=bool(settings.compile))
         self.fail_steps = fail_steps
         self._offsets = np.linspace(0.0, self.layout.horizon, self.layout.N + 1)
@@ -62,9 +64,27 @@ class RtiController:
     def parameters(self, t: float, est: Estimate) -> np.ndarray:
         """``P`` at time ``t`` for the estimate's disturbance and parameters."""
         knots = self.reference.knots(t, self._offsets)
-        if self.layout.sway_reference:
-            knots = np.vstack([knots, self.reference.sway_knots(t, self._offsets)])
-        return self.layout.pack(est.p, est.d, knots)
+        return self.layout.pack(est.p, est.d, np.vstack([knots, self._sway_knots(t, est)]))
+
+    def _sway_knots(self, t: float, est: Estimate) -> np.ndarray:
+        """The sway to hold the load at, ``(ν_r, ν_t, ν̇_r, ν̇_t)`` per knot: the model's own
+        steady motion at the commanded speeds under the estimated wind and load
+        (:class:`~.steady.SteadyMotion`); with a planned motion, the plan's sway moved by
+        as much as the estimate moves the final steady sway."""
+        ref = self.reference
+        n = self._offsets.size
+        if ref.sway is None:
+            speeds = ref.knots(t, self._offsets[:1])[:2, 0]
+            nu = self.steady.sway(self.steady.target(speeds, est), est)
+            return np.vstack([np.tile(nu[:, None], (1, n)), np.zeros((2, n))])
+        final = ref.values[:2, -1]
+        if self._shift_nominal is None:
+            calm = Estimate(est.x, est.f, np.zeros_like(est.d), self.setup.p)
+            self._shift_nominal = self.steady.sway(self.steady.target(final, calm), calm)
+        shift = self.steady.sway(self.steady.target(final, est), est) - self._shift_nominal
+        knots = ref.sway_knots(t, self._offsets)
+        knots[:2] += shift[:, None]
+        return knots
 
     def start(self, est: Estimate, iterations: int = 10) -> None:
         """A cold start at the first estimate: the constant guess, iterated to convergence."""
