@@ -12,6 +12,9 @@ model was solved), and the ratio of each solve time to the full-model collocatio
 the same derivative mode, and on the virtual machine: ``cranectl optimize``'s default).
 The contenders are IPOPT on both models and the Gauss-Newton SQP with HPIPM
 (``optimal.solver: sqp``, :mod:`cranectl.transcription.gauss_newton`) on the control model.
+``cranectl optimize`` defaults: the full model's collocation on the virtual machine, the
+control model's shooting by the SQP compiled (cached): the ratio the issue asks for is the
+compiled SQP row's "full VM/this".
 """
 
 from __future__ import annotations
@@ -30,11 +33,12 @@ CONTENDERS = {
     "control model, multiple shooting": (
         "optimal.model=control",
         "optimal.transcription=multiple_shooting",
+        "optimal.solver=ipopt",
     ),
     "control model, multiple shooting, Gauss-Newton SQP": (
         "optimal.model=control",
         "optimal.transcription=multiple_shooting",
-        "optimal.solver=sqp",
+        "optimal.solver=sqp",  # the default there
     ),
 }
 WARM = "crane.m=2200"
@@ -45,6 +49,8 @@ def run(N: int = 100, repeats: int = 3, compile_modes=(False, True), log=print) 
     rows = []
     for compile in compile_modes:
         for name, sets in CONTENDERS.items():
+            if "optimal.solver=sqp" in sets:  # the SQP compiles unless told not to
+                sets = (*sets, f"optimal.solver_options.compile={str(compile).lower()}")
             problem = paper_problem(f"optimal.collocation.intervals={N}", *sets)
             opt = Optimizer(problem, verbose=False, compile=compile)
             rows.append({"name": name, "compile": compile, "opt": opt, "cold": [], "warm": [],

@@ -25,7 +25,13 @@ from cranectl.simulation import SupplyProgram
 from cranectl.studies.control_check import compare_models
 from cranectl.transcription.shooting import RK4_REAL_LIMIT
 
-CONTROL = ["optimal.model=control", "optimal.transcription=multiple_shooting"]
+#: The control model's fast path: its default solver, the Gauss-Newton SQP, here on CasADi's
+#: virtual machine (a test compiles nothing).
+CONTROL = [
+    "optimal.model=control",
+    "optimal.transcription=multiple_shooting",
+    "optimal.solver_options.compile=false",
+]
 
 
 def _problem(*sets):
@@ -56,7 +62,10 @@ def test_terminal_rows_vanish_on_the_control_models_steady_motion():
 def test_rk4_steps_follow_the_largest_eigenvalue():
     """The fewest RK4 steps with max|λ| δ <= half RK4's limit; too few set by hand: refused."""
     for N, substeps in ((100, 1), (10, None)):
-        opt = Optimizer(_problem(*CONTROL, f"optimal.collocation.intervals={N}"), verbose=False)
+        ipopt = "optimal.solver=ipopt"
+        opt = Optimizer(
+            _problem(*CONTROL, ipopt, f"optimal.collocation.intervals={N}"), verbose=False
+        )
         lam = largest_eigenvalue(opt.crane_ocp)
         assert 0.5 < lam < 3.0  # 1/s: the slow modes only
         m = opt.transcription.method.substeps
@@ -122,11 +131,11 @@ def test_the_gauss_newton_sqp_reaches_ipopts_optimum_of_the_same_nlp():
     """optimal.solver: sqp (Gauss-Newton, HPIPM, merit line search) on the control model's
     shooting NLP against IPOPT on the same NLP: the same cost, states, controls and
     re-simulated metrics; the residuals its Hessian comes from are the statement's cost."""
-    sqp = Optimizer(
-        _problem(*CONTROL, "optimal.solver=sqp", "optimal.solver_options.compile=false"),
-        verbose=False,
+    sqp = Optimizer(_problem(*CONTROL), verbose=False).solve()
+    assert sqp.solver == "sqp"  # the default on the control model's shooting
+    ipopt = Optimizer(
+        _problem(*CONTROL, "optimal.solver=ipopt", "optimal.ipopt.tol=1.0e-10"), verbose=False
     ).solve()
-    ipopt = Optimizer(_problem(*CONTROL, "optimal.ipopt.tol=1.0e-10"), verbose=False).solve()
     a, b = sqp.solution, ipopt.solution
     assert a.success and b.success
     assert a.iterations < 15  # measured 7 (IPOPT 17-21)
@@ -138,3 +147,24 @@ def test_the_gauss_newton_sqp_reaches_ipopts_optimum_of_the_same_nlp():
         assert sqp.metrics[key] == pytest.approx(ipopt.metrics[key], rel=1e-3, abs=1e-7)
     history = sqp.solver_summary()["sqp_iterations"]
     assert len(history["merit"]) == a.iterations
+
+
+@pytest.mark.slow
+def test_the_sqp_relaxes_an_inconsistent_first_qp_and_solves_the_braking():
+    """The paper's braking from its ramp guess: the first QP's linearised end rows are
+    inconsistent with the bounds (measured: HPIPM and PIQP both report it infeasible); the
+    relaxed QP (θ < 1) starts the SQP, which ends at IPOPT's optimum of the same NLP."""
+
+    def braking(*sets):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return load_problem("problems/paper_braking.yaml", [*CONTROL, *sets])
+
+    sqp = Optimizer(braking(), verbose=False).solve()
+    ipopt = Optimizer(braking("optimal.solver=ipopt"), verbose=False).solve()
+    theta = sqp.solver_summary()["sqp_iterations"]["theta"]
+    assert theta[0] < 1.0 and theta[-1] == 1.0
+    assert sqp.solution.cost == pytest.approx(ipopt.solution.cost, rel=1e-6)
+    assert sqp.metrics["residual_sway_rad"] == pytest.approx(
+        ipopt.metrics["residual_sway_rad"], rel=1e-2, abs=1e-7
+    )

@@ -94,7 +94,8 @@ class Optimizer:
         self.crane_ocp: CraneOCP = state_ocp(self.setup)
         self.numbers: CraneNumbers = self.crane_ocp.numbers(self.setup)
         opt = self.crane_ocp.settings
-        ipopt = opt.solver == "ipopt"
+        solver = nlp_solver(opt)
+        ipopt = solver == "ipopt"
         options = {"max_iter": 1000, "tol": 1e-8, **_model_defaults(self.crane_ocp, compile)}
         options = {**options, **opt.ipopt}
         options = options if ipopt else opt.solver_options
@@ -103,7 +104,7 @@ class Optimizer:
             method = MultipleShooting(N=method.N, substeps=_substeps(self.crane_ocp))
             _check_rk4_steps(self.crane_ocp, self.numbers, method, opt.final_time)
         try:
-            if opt.solver == "sqp" and opt.transcription == "multiple_shooting":
+            if solver == "sqp" and opt.transcription == "multiple_shooting":
                 self.transcription = _gauss_newton(self.crane_ocp, method, compile)
             else:
                 self.transcription = Transcription(
@@ -114,7 +115,7 @@ class Optimizer:
                     warm_start_options=CRANE_WARM_START if ipopt else None,
                     parallel=threads if threads is not None else _default_threads(),
                     compile=compile,
-                    solver=opt.solver,
+                    solver=solver,
                 )
         except CompileError as exc:
             raise ProblemError("--compile", str(exc)) from None
@@ -171,6 +172,16 @@ class Optimizer:
             return self.transcription.rti_step(P, previous, shift=shift)
         except ValueError as exc:
             raise ProblemError("optimal.solver", str(exc)) from None
+
+
+def nlp_solver(opt) -> str:
+    """``optimal.solver``, or its default: the Gauss-Newton SQP on the control model's
+    multiple shooting (``benchmarks.control_model``: 7 iterations against IPOPT's 17-21),
+    IPOPT otherwise."""
+    if opt.solver is not None:
+        return opt.solver
+    shooting = opt.model == "control" and opt.transcription == "multiple_shooting"
+    return "sqp" if shooting else "ipopt"
 
 
 def _gauss_newton(cocp: CraneOCP, method: MultipleShooting, compile: bool) -> GaussNewtonSqp:
@@ -354,7 +365,8 @@ def _failure_message(cocp: CraneOCP, sol: OCPResult) -> str:
         name = {"dynamics": f"dynamics of {name}", "x_bound": f"bound on {name}"}.get(v.group, name)
         worst.append(f"{name} violated by {v.max_violation:.3g}{where}")
     text = "; ".join(worst) or "no constraint violated"
+    who = sol.stats.get("solver_name", "IPOPT")
     return (
-        f"the optimal control problem was not solved: IPOPT says {sol.status} after "
+        f"the optimal control problem was not solved: {who} says {sol.status} after "
         f"{sol.iterations} iterations. Largest violations (units of each constraint): {text}"
     )

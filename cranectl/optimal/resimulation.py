@@ -96,8 +96,8 @@ class OptimalResult:
 
 
 #: Per-iteration records of the Gauss-Newton SQP (:mod:`cranectl.transcription.gauss_newton`).
-_SQP_HISTORY = ("merit", "cost", "infeasibility", "stationarity", "step", "alpha", "penalty",
-                "qp_iterations")  # fmt: skip
+_SQP_HISTORY = ("merit", "cost", "infeasibility", "stationarity", "step", "alpha", "theta",
+                "penalty", "qp_iterations")  # fmt: skip
 
 
 def _iterations(stats: dict) -> dict:

@@ -294,12 +294,13 @@ class Optimal:
     weights: Weights = field(default_factory=Weights)
     target: Target = field(default_factory=Target)
     ipopt: dict = field(default_factory=dict, metadata={"doc": "extra IPOPT options"})
-    solver: Literal["ipopt", "fatrop", "sqp"] = field(
-        default="ipopt",
+    solver: Literal["ipopt", "fatrop", "sqp"] | None = field(
+        default=None,
         metadata={
             "doc": "NLP solver: IPOPT (MUMPS), Fatrop, or SQP with HPIPM (stage order; on "
             "multiple shooting the Gauss-Newton SQP with a merit line search, which needs the "
-            "control model's least-squares cost)"
+            "control model's least-squares cost); default sqp on the control model's multiple "
+            "shooting (the fast path), ipopt otherwise"
         },
     )
     model: Literal["full", "control"] = field(

@@ -21,6 +21,12 @@ Wright §18.3), and the multipliers move the same fraction towards the QP's,
 :math:`\lambda \leftarrow \lambda + \alpha(\lambda_{QP} - \lambda)`. The penalty only grows,
 :math:`\mu \leftarrow \max(\mu, 1.1\,\|\lambda_{QP}\|_\infty + 10^{-6})`.
 
+Far from a solution the linearised rows can be inconsistent with the bounds (the QP is
+infeasible: the paper's braking from its ramp guess). Then the rows violated at :math:`w`
+are relaxed (Powell's device): the step need only close the fraction :math:`\theta` of
+their violation, :math:`\theta` from :data:`RELAXATIONS`, the first whose QP is solved; the
+model derivative of the merit becomes :math:`D = \nabla f^\top\Delta w - \theta\mu\,v(w)`.
+
 Convergence. At the QP's optimum :math:`H\Delta w + \nabla f + A^\top\lambda_{QP} +
 \lambda_x = 0`, so :math:`\|H\Delta w\|_\infty` is the NLP's stationarity residual at
 :math:`w` with the QP's multipliers. The iteration takes the full step and stops when
@@ -109,6 +115,13 @@ class SqpOptions:
         if unknown:
             raise KeyError(f"unknown SQP option {unknown[0]!r} (known: {', '.join(sorted(known))})")
         return SqpOptions(**dict(options or {}))
+
+
+#: Fractions :math:`\theta` of the violation a QP step must close, tried in turn while the
+#: linearised rows are inconsistent with the bounds (far from a solution: the paper's
+#: braking from its ramp guess). At :math:`\theta = 0` the step keeps every violation and
+#: :math:`\Delta w = 0` is feasible, so a convex QP has a solution.
+RELAXATIONS = (1.0, 0.3, 0.1, 0.01, 0.0)
 
 
 class _Backend:
@@ -210,26 +223,25 @@ class GaussNewtonSqp:
                 status = "non-finite linearisation"
                 break
             t0 = time.perf_counter()
-            sol = self.qp.solve(
-                H, q, A, self.lba - a, self.uba - a, self.lbw - w, self.ubw - w, lam_a, lam_x
-            )
+            sol, theta, tries = self._relaxed_qp(H, q, A, a, w, lam_a, lam_x)
             t_qp += time.perf_counter() - t0
             dw = sol.dw
             if not sol.success or not np.all(np.isfinite(dw)):
                 status = f"QP failed: {sol.status}"
                 history.add(f, _infeasibility(a, self.lba, self.uba), np.nan, 0.0, 0.0, mu,
-                            sol.iterations)  # fmt: skip
+                            tries, theta=0.0)  # fmt: skip
                 break
             v = _infeasibility(a, self.lba, self.uba)
             stationarity = float(np.max(np.abs(np.asarray(ca.mtimes(H, ca.DM(dw)))), initial=0.0))
             mu = max(mu, 1.1 * float(np.max(np.abs(sol.lam_a), initial=0.0)) + 1e-6)
             merit = f + mu * v.l1
-            slope = float(q @ dw) - mu * v.l1
+            slope = float(q @ dw) - mu * theta * v.l1
             step = float(np.max(np.abs(dw), initial=0.0))
             kkt = v.max <= opt.tol_pr and stationarity <= opt.tol_du * (1.0 + abs(f))
-            if (step <= opt.tol_step and v.max <= 1e2 * opt.tol_pr) or kkt:
+            small = step <= opt.tol_step and v.max <= 1e2 * opt.tol_pr
+            if theta == 1.0 and (small or kkt):
                 # Converged: the full (tiny) step, no line search (its test is roundoff here).
-                history.add(f, v, stationarity, step, 1.0, mu, sol.iterations, merit)
+                history.add(f, v, stationarity, step, 1.0, mu, tries, merit, theta)
                 w, lam_a, lam_x = w + dw, sol.lam_a, sol.lam_x
                 status = "Solve_Succeeded"
                 break
@@ -244,7 +256,7 @@ class GaussNewtonSqp:
                 alpha *= 0.5
                 if alpha < opt.min_alpha:
                     break
-            history.add(f, v, stationarity, step, alpha, mu, sol.iterations, merit)
+            history.add(f, v, stationarity, step, alpha, mu, tries, merit, theta)
             if alpha < opt.min_alpha:
                 status = "line search failed"
                 break
@@ -253,6 +265,7 @@ class GaussNewtonSqp:
             lam_x = lam_x + alpha * (sol.lam_x - lam_x)
         f, a = self._evaluate(w, p_val)
         stats = {
+            "solver_name": "the Gauss-Newton SQP",
             "success": status == "Solve_Succeeded",
             "return_status": status,
             "iter_count": len(history.cost),
@@ -263,6 +276,23 @@ class GaussNewtonSqp:
         if stats["success"] and _infeasibility(a, self.lba, self.uba).max > 100 * opt.tol_pr:
             stats.update(success=False, return_status="converged step, infeasible point")
         return self._result(w, f, a, lam_a, lam_x, p_val, stats, time.perf_counter() - start)
+
+    def _relaxed_qp(self, H, q, A, a, w, lam_a, lam_x):
+        """The QP, its violated rows relaxed by :data:`RELAXATIONS` until it is solved.
+
+        Returns the solution, its :math:`\theta` and the QP iterations of every try.
+        """
+        lba, uba = self.lba - a, self.uba - a  # the rows' bounds on A Δw
+        low, high = lba > 0, uba < 0  # violated rows: A Δw must close the violation
+        sol, iterations = None, 0
+        for theta in RELAXATIONS if (low.any() or high.any()) else (1.0,):
+            lo = np.where(low, theta * lba, lba)
+            hi = np.where(high, theta * uba, uba)
+            sol = self.qp.solve(H, q, A, lo, hi, self.lbw - w, self.ubw - w, lam_a, lam_x)
+            iterations += sol.iterations
+            if sol.success and np.all(np.isfinite(sol.dw)):
+                return sol, theta, iterations
+        return sol, 0.0, iterations
 
     def _evaluate(self, w: FloatArray, p: FloatArray) -> tuple[float, FloatArray]:
         """The cost and the row values ``a`` (QP row order) at ``w``."""
@@ -307,7 +337,8 @@ def _infeasibility(a: FloatArray, lb: FloatArray, ub: FloatArray) -> _Infeasibil
 
 @dataclass
 class _History:
-    """Per iteration: cost, infeasibility, stationarity, step, step fraction, penalty."""
+    """Per iteration: cost, infeasibility, stationarity, step, step fraction, penalty, QP
+    iterations, merit, the QP's relaxation :math:`\theta`."""
 
     cost: list = field(default_factory=list)
     infeasibility: list = field(default_factory=list)
@@ -317,9 +348,10 @@ class _History:
     penalty: list = field(default_factory=list)
     qp_iterations: list = field(default_factory=list)
     merit: list = field(default_factory=list)
+    theta: list = field(default_factory=list)
 
-    def add(self, f, v, stationarity, step, alpha, mu, qp_iterations, merit=np.nan) -> None:
-        values = (f, v.max, stationarity, step, alpha, mu, qp_iterations, merit)
+    def add(self, f, v, stationarity, step, alpha, mu, qp_iterations, merit=np.nan, theta=1.0):
+        values = (f, v.max, stationarity, step, alpha, mu, qp_iterations, merit, theta)
         for name, value in zip(self.__dataclass_fields__, values, strict=True):
             getattr(self, name).append(float(value))
 
