@@ -1,6 +1,7 @@
 # The paper's start-up with one set of converter commands for several cranes: the rope
-# 20 % shorter or longer and the load 30 % lighter or heavier than the nominal. The
-# scenario cranes lie on the diagonal (shorter and lighter, nominal, longer and heavier);
+# 20 % shorter or longer and the load 30 % lighter or heavier than the nominal, and the
+# slewing motor's critical slip 20 % off. The rope-and-load scenario cranes lie on the
+# diagonal (shorter and lighter, nominal, longer and heavier), the slip ones on an axis;
 # every one of them must end calm under the same commands: the nominal crane on its steady
 # motion, each with a residual sway amplitude of at most 0.3 mrad (the collocation model's
 # estimate; the re-simulated figures are in the report).
@@ -12,3 +13,8 @@ optimal:
     rope_length: [-0.2, 0.2]
     mass: [-0.3, 0.3]
     scenarios: 3
+    # The slewing motor's critical slip (its rotor resistance, which moves about ±20 %
+    # between a cold and a hot motor) 20 % lower or higher: its own axis of scenario cranes
+    # (nominal rope and load), each started from the paper's initial state under the
+    # nominal initial references, as `cranectl robustness --slip-error` runs them.
+    slip: [-0.2, 0.2]

@@ -15,10 +15,17 @@ def test_scenarios_are_the_nominal_and_the_diagonal():
     assert problem.optimal.robust.rope_length == (-0.2, 0.2)
     cranes = scenario_problems(problem)
     assert cranes[0] is problem
-    got = sorted((round(c.initial.u0, 9), round(c.crane.m, 6)) for c in cranes)
-    assert got == [(16.0, 1400.0), (20.0, 2000.0), (24.0, 2600.0)]
+    s_n = problem.motors.slew.s_n
+    got = sorted(
+        (round(c.initial.u0, 9), round(c.crane.m, 6), round(c.motors.slew.s_n / s_n, 9))
+        for c in cranes
+    )
+    assert got == [(16.0, 1400.0, 1.0), (20.0, 2000.0, 0.8), (20.0, 2000.0, 1.0),
+                   (20.0, 2000.0, 1.2), (24.0, 2600.0, 1.0)]  # fmt: skip
     two = scenario_problems(load_problem(ROBUST, ["optimal.robust.scenarios=2"]))
-    assert len(two) == 3  # the two ends and the nominal
+    assert len(two) == 5  # the two ends of each axis and the nominal
+    plain = scenario_problems(load_problem(ROBUST, ["optimal.robust.slip=[0, 0]"]))
+    assert len(plain) == 3  # no slip axis
 
 
 @pytest.mark.parametrize(
@@ -44,13 +51,12 @@ def test_robust_needs_a_fixed_time_startup():
 @pytest.mark.slow
 def test_the_robust_startup_calms_every_scenario_crane():
     """One set of commands, re-simulated on each scenario crane: every one ends calm."""
-    import dataclasses
-
     import numpy as np
 
     from cranectl.analysis.metrics import compute_metrics
     from cranectl.optimal.robust import RobustOptimizer
     from cranectl.problem import bind
+    from cranectl.problem.setup import under_references
     from cranectl.simulation import SupplyProgram, run_program, simulator_for
 
     problem = load_problem(ROBUST, ["optimal.collocation.intervals=50"])
@@ -60,7 +66,7 @@ def test_the_robust_startup_calms_every_scenario_crane():
     program = SupplyProgram.from_samples(tr.t, np.vstack([tr["f1"], tr["f2"]]))
     f0 = bind(problem).f0
     for crane in scenario_problems(problem)[1:]:
-        setup = dataclasses.replace(bind(crane), f0=f0)
+        setup = under_references(bind(crane), f0)
         sim = simulator_for(setup, tr.t, slip_compensation=False)
         other = run_program(setup, program, tr.t, simulator=sim)
         assert compute_metrics(other, hold_start=T, manoeuvre_end=T)["residual_sway_rad"] <= 1e-3

@@ -22,6 +22,30 @@ def test_range_parser_and_perturbation():
     p = paper_problem()
     assert perturbed(p, "rope_length", 0.1).initial.u0 == pytest.approx(1.1 * p.initial.u0)
     assert perturbed(p, "mass", -0.5).crane.m == pytest.approx(0.5 * p.crane.m)
+    assert perturbed(p, "resistance", 0.1).crane.M0 == pytest.approx(1.1 * p.crane.M0)
+
+
+@pytest.mark.parametrize("e", [-0.2, 0.15])
+def test_a_slip_error_is_a_rotor_resistance(e):
+    """R_r (1 + e): the slip at every torque scales by 1 + e, the breakdown torque stays.
+
+    Kloss with Δω_cr scaled: M'((1 + e) Δω) = M(Δω) exactly, on both branches."""
+    from conftest import paper_problem
+
+    from cranectl.model import drives
+    from cranectl.problem.parameters import motor_parameters
+
+    p = paper_problem()
+    nominal, hot = p.motors.slew, perturbed(p, "critical_slip", e).motors.slew
+    assert hot.s_n == pytest.approx((1 + e) * nominal.s_n)
+    assert hot.s_cr == pytest.approx((1 + e) * nominal.s_cr)
+    assert (hot.M_cr, hot.lam, hot.omega_0) == (nominal.M_cr, nominal.lam, nominal.omega_0)
+    d, d_hot = motor_parameters(nominal), motor_parameters(hot)
+    for dw in np.linspace(-80.0, 80.0, 9):
+        M = drives.kloss(dw, d["domega_cr"], d["M_cr"])
+        assert drives.kloss((1 + e) * dw, d_hot["domega_cr"], d_hot["M_cr"]) == pytest.approx(M)
+    with pytest.raises(ProblemError, match="--slip-error"):
+        perturbed(p, "critical_slip", 20.0)  # a slip beyond the synchronous speed
 
 
 @pytest.mark.slow

@@ -361,7 +361,7 @@ def build_robustness_figure(data: Mapping[str, Mapping], labels: Mapping[str, st
     ``data`` is ``robustness.json``: parameter -> strategy key -> curve with ``error``
     (fraction of the nominal value) and ``residual_sway_rad`` (None where not measured).
     """
-    params = [p for p in ("rope_length", "mass") if p in data]
+    params = [p for p in ("rope_length", "mass", "critical_slip", "resistance") if p in data]
     fig = Figure(figsize=(6.4 * max(len(params), 1), 5.0))
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, max(len(params), 1), squeeze=False)[0]

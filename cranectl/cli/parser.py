@@ -179,7 +179,8 @@ def _add_study_verbs(sub) -> None:
 def _add_other_verbs(sub) -> None:
     """robustness, mpc, reproduce, check."""
     rob = sub.add_parser(
-        "robustness", help="every strategy's nominal commands on cranes with other rope or load"
+        "robustness",
+        help="every strategy's nominal commands on cranes with other rope, load, motor slip or M0",
     )
     _common(rob)
     rob.add_argument("--out", required=True, type=Path, help="output folder")
@@ -194,6 +195,19 @@ def _add_other_verbs(sub) -> None:
         metavar="START:STOP:COUNT",
         default="-0.5:0.5:11",
         help="load-mass errors as fractions of the nominal (default -0.5:0.5:11)",
+    )
+    rob.add_argument(
+        "--slip-error",
+        metavar="START:STOP:COUNT",
+        default="",
+        help="the slewing motor's critical-slip errors (its rotor resistance) as fractions of "
+        "the nominal (default: not run)",
+    )
+    rob.add_argument(
+        "--resistance-error",
+        metavar="START:STOP:COUNT",
+        default="",
+        help="resistance-torque (crane.M0) errors as fractions of the nominal (default: not run)",
     )
     _engine_arguments(rob)
     rob.add_argument("--quiet", action="store_true", help="no progress")

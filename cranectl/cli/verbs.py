@@ -163,6 +163,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         errors_by["rope_length"] = parse_errors(args.rope_error, "--rope-error")
     if args.mass_error:
         errors_by["mass"] = parse_errors(args.mass_error, "--mass-error")
+    if args.slip_error:
+        errors_by["critical_slip"] = parse_errors(args.slip_error, "--slip-error")
+    if args.resistance_error:
+        errors_by["resistance"] = parse_errors(args.resistance_error, "--resistance-error")
     options = engine_options(args)
     problem = load_problem(args.problem, args.set)
     out = Outputs(args.out)

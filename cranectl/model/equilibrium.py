@@ -21,8 +21,9 @@ class SteadyMotion:
 
     Attributes
     ----------
-    x : ndarray (12,)
-        State with column angle φ = 0.
+    x : ndarray (nx,)
+        State with column angle φ = 0 (with a speed loop's states: the integrator holding
+        the torque, zero speed error).
     tau : ndarray (2,)
         Drive torques at the mechanism axes [N m].
     slew_speed : float
@@ -66,6 +67,7 @@ def rest(model: CraneModel, p: np.ndarray, u: float) -> SteadyMotion:
     )  # fmt: skip
     sol = _newton(residual, guess, "rest state")
     xs = np.array([sol[0], sol[1], 0.0, sol[2], sol[3], u] + [0.0] * 6)
+    xs = np.concatenate([xs, model.holding_drive_states(sol[4:6], p)])
     return SteadyMotion(x=xs, tau=sol[4:6], slew_speed=0.0, lowering_speed=0.0)
 
 
@@ -75,7 +77,8 @@ def steady_motion(
     """Steady slewing and lowering driven by the motors at supply frequencies ``f_supply``.
 
     Unknowns ``(α, β, ψ, x, Ω, U)`` with ``φ = 0``, ``u`` given and
-    ``q̇ = (Ω, nU/r, Ω, Ω, ẋ, U)`` solve ``q̈ = 0``: drive and column at one speed, the
+    ``q̇ = (Ω, nU/r, Ω, Ω, ẋ, U)`` (and a speed loop's ``ξ, M_c``, whose rates vanish too:
+    the motor at its reference speed) solve ``q̈ = 0``: drive and column at one speed, the
     transmission carrying the resistance, the load at its centrifugal equilibrium, the drum
     paying out rope at the steady lowering speed. ``x_rate`` is the load's radial speed
     ``ẋ`` [m/s] (0: the load at a fixed radius; while the rope pays out the centrifugal
@@ -83,12 +86,13 @@ def steady_motion(
     tangentially, ``ν_t ≈ 2Ωẋ/g``, which ``ψ`` carries).
     """
     pd = dict(zip(model.parameter_names, p, strict=True))
-    w = ca.SX.sym("w", 6)
+    n_drive = len(model.drive_state_names)
+    w = ca.SX.sym("w", 6 + n_drive)  # and the speed loops' states, whose rates vanish too
     dummy = ca.SX.sym("dummy")
     omega, U = w[4], w[5]
     q = ca.vertcat(w[0], w[1], 0, w[2], w[3], u)
     qd = ca.vertcat(omega, pd["n"] * U / pd["r"], omega, omega, float(x_rate), U)
-    x = ca.vertcat(q, qd)
+    x = ca.vertcat(q, qd, w[6:])
     f_supply = np.asarray(f_supply, dtype=float)
     qdd = model.f(x, f_supply, p)[6:]
     residual = ca.Function("r", [w, dummy], [qdd])
@@ -98,6 +102,8 @@ def steady_motion(
         [pd["M0"] / pd["C1"], (pd["n"] * u - pd["m"] * pd["g"] / (pd["n"] * pd["C2"])) / pd["r"],
          0.0, pd["z"], 0.95 * sync1, sync2 * pd["r"] / pd["n"]]
     )  # fmt: skip
+    held = model.holding_drive_states([pd["M0"], -pd["m"] * pd["g"] * pd["r"] / pd["n"]], p)
+    guess = np.concatenate([guess, held])
     sol = _newton(residual, guess, "steady motion")
     xs = np.array(ca.Function("xs", [w], [x])(sol)).ravel()
     tau = np.array(model.drive_torques(xs, f_supply, p)).ravel()

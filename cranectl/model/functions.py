@@ -1,8 +1,10 @@
 """The crane model as CasADi Functions, built once per set of structural options.
 
-State ``x = (q, q̇)`` with ``q = (α, β, φ, ψ, x, u)``; parameters ``p`` is a numeric vector
-(:attr:`CraneModel.parameter_names`) so the same Functions serve every crane: changing the
-load mass or the rope length changes ``p``, never the expression graph.
+State ``x = (q, q̇)`` with ``q = (α, β, φ, ψ, x, u)``, then the states of the speed
+loops of speed-controlled motors (``ModelOptions.drive_control``; none under V/f);
+parameters ``p`` is a numeric vector (:attr:`CraneModel.parameter_names`) so the same
+Functions serve every crane: changing the load mass or the rope length changes ``p``, never
+the expression graph.
 
 Three drive closures share one mechanical model:
 
@@ -10,6 +12,10 @@ Three drive closures share one mechanical model:
 * ``f(x, f_s, p)``: frequency-converter-fed Kloss motors, ``f_s = (f₁, f₂)`` supply
   frequencies in Hz; direct-on-line start-up is ``f_s ≡ (f_n1, f_n2)``;
 * ``drive_torques(x, f_s, p)``: the torques those motors deliver.
+
+A motor whose converter closes a speed loop (``drive_control`` ``speed``) takes a speed
+reference instead of a supply frequency (in the same Hz, :func:`~.drives.speed_reference`)
+and delivers the torque of its loop (:func:`~.drives.speed_loop_rates`).
 """
 
 from __future__ import annotations
@@ -79,6 +85,9 @@ class CraneModel(NamedLayout):
         ``(x[12], p) -> (ν_r, ν_t, ν̇_r, ν̇_t)``, the cheap sway signals for the optimiser.
     slip_ratios : casadi.Function
         ``(x[12], f_supply[2], p) -> Δω/Δω_cr`` per motor (``|·| < 1``: stable Kloss branch).
+    drive_rates : casadi.Function
+        ``(x, f_supply[2], p) -> ẋ_drive``: the speed loops' state rates (empty under V/f);
+        ``x`` has ``12 + len(drive_state_names)`` entries throughout.
     elastic_torques : casadi.Function
         ``(x[12], p) -> (M_el1, M_el2)``: ``C₁(φ − α)`` and ``C₂ r (n u − β r)`` [N m].
     energy, rayleigh, input_power : casadi.Function
@@ -87,17 +96,19 @@ class CraneModel(NamedLayout):
 
     kind = "full"
     parameter_names = PARAMETERS
-    state_names = STATES
-    state_groups = {"q": STATES[:6], "qd": STATES[6:]}
     input_names = INPUTS
     disturbance_names = wind.DISTURBANCES
     output_names = OUTPUTS
 
     def __init__(self, options: ModelOptions):
+        # Long: one expression graph; the energies, the drive closures and every Function
+        # built from them share its symbols, so they are built in one place.
         self.options = options
+        self._layout(options)
         q = ca.SX.sym("q", 6)
         qd = ca.SX.sym("qd", 6)
-        x = ca.vertcat(q, qd)
+        xd = ca.SX.sym("x_drive", len(self.drive_state_names))
+        x = ca.vertcat(q, qd, xd)
         tau = ca.SX.sym("tau", 2)
         fs = ca.SX.sym("f_supply", 2)
         p = ca.SX.sym("p", len(PARAMETERS))
@@ -111,19 +122,26 @@ class CraneModel(NamedLayout):
         Q = energies.generalised_forces(qd, tau[0], tau[1], ps, options.resistance)
         eom = mass_matrix_form(T, P, R, Q, q, qd)
         qdd = eom.accelerations()
-        xdot = ca.vertcat(qd, qdd)
+        # Ideal torque sources: a speed loop's states are not driven (rates zero).
+        xdot = ca.vertcat(qd, qdd, ca.DM.zeros(xd.numel()))
 
         self.f_torque = ca.Function("f_torque", [x, tau, p], [xdot], ["x", "tau", "p"], ["xdot"])
-        torques = ca.vertcat(
-            drives.axis_torque(fs[0], qd[0], d1), drives.axis_torque(fs[1], qd[1], d2)
-        )
+        torques, rates, slip = self._drives(x, fs, ps, (d1, d2))
         self.drive_torques = ca.Function(
             "drive_torques", [x, fs, p], [torques], ["x", "f_supply", "p"], ["tau"]
         )
-        self.f = ca.Function(
-            "f", [x, fs, p], [self.f_torque(x, torques, p)], ["x", "f_supply", "p"], ["xdot"]
+        self.drive_rates = ca.Function(
+            "drive_rates", [x, fs, p], [rates], ["x", "f_supply", "p"], ["xdot_drive"]
         )
-        self._drive_signals(x, fs, p, d1, d2, ps)
+        n_mech = len(STATES)
+        self.f = ca.Function(
+            "f",
+            [x, fs, p],
+            [ca.vertcat(self.f_torque(x, torques, p)[:n_mech], rates)],
+            ["x", "f_supply", "p"],
+            ["xdot"],
+        )
+        self._drive_signals(x, fs, p, slip, ps)
         self.mass_matrix = ca.Function("mass_matrix", [q, p], [eom.M], ["q", "p"], ["M"])
         # M q̈ = rhs with the drives closed, for optimisers that keep M q̈ = rhs as an implicit
         # equation instead of differentiating the symbolic M⁻¹ rhs of f twice.
@@ -154,12 +172,58 @@ class CraneModel(NamedLayout):
             ["y"],
         )
 
-    def _drive_signals(self, x, fs, p, d1, d2, ps) -> None:
+    def _layout(self, options: ModelOptions) -> None:
+        """The state layout: ``q, q̇``, then the speed loops' states
+        (:data:`~.drives.SPEED_STATES` with the motor's suffix; none with V/f drives)."""
+        self.drive_state_names = tuple(
+            f"{n}{k}"
+            for k, control in enumerate(options.drive_control, start=1)
+            if control == "speed"
+            for n in drives.SPEED_STATES
+        )
+        self.state_names = STATES + self.drive_state_names
+        self.state_groups = {"q": STATES[:6], "qd": STATES[6:]}
+        if self.drive_state_names:
+            self.state_groups["drive"] = self.drive_state_names
+
+    def _drives(self, x, fs, ps, ds):
+        """Per motor: the axis torque, the speed loop's state rates, the slip ratio.
+
+        V/f: the Kloss torque at the supply ``f`` (:func:`~.drives.axis_torque`), slip
+        ``Δω/Δω_cr``. Speed loop: ``i η M_c`` with :func:`~.drives.speed_loop_rates` on the
+        drive inertia ``I₁`` (``I₂``), the reference ``f`` a speed; the slip ratio is the one the
+        Kloss motor needs for ``M_c`` (:func:`~.drives.field_oriented_slip`).
+        """
+        s = self.states.view(x)
+        torques, rates, slip = [], [], []
+        speeds = (s.alpha_dot, s.beta_dot)
+        for k, (control, d) in enumerate(zip(self.options.drive_control, ds, strict=True)):
+            if control == "vf":
+                torques.append(drives.axis_torque(fs[k], speeds[k], d))
+                slip.append(drives.slip_ratio(fs[k], speeds[k], d))
+                continue
+            xi, M_c = s[f"xi{k + 1}"], s[f"M_c{k + 1}"]
+            inertia = ps[f"I{k + 1}"]
+            xi_dot, M_c_dot, _ = drives.speed_loop_rates(fs[k], speeds[k], xi, M_c, inertia, d)
+            rates += [xi_dot, M_c_dot]
+            torques.append(d["i"] * d["eta"] * M_c)
+            slip.append(drives.field_oriented_slip(M_c, d))
+        return ca.vertcat(*torques), ca.vertcat(*rates), ca.vertcat(*slip)
+
+    def holding_drive_states(self, tau_axis, p) -> np.ndarray:
+        """The speed loops' states (:attr:`drive_state_names`) in a steady state delivering the
+        axis torques ``tau_axis`` (:func:`~.drives.holding_loop_states`); empty under V/f."""
+        pv = dict(zip(self.parameter_names, np.asarray(p, dtype=float), strict=True))
+        out = []
+        for k, control in enumerate(self.options.drive_control, start=1):
+            if control == "speed":
+                d = {n: pv[f"{n}{k}"] for n in drives.DRIVE_PARAMETERS}
+                out += list(drives.holding_loop_states(float(tau_axis[k - 1]), d))
+        return np.array(out, dtype=float)
+
+    def _drive_signals(self, x, fs, p, slip, ps) -> None:
         """``slip_ratios`` and ``elastic_torques`` (see the class docstring)."""
         s = self.states.view(x)
-        slip = ca.vertcat(
-            drives.slip_ratio(fs[0], s.alpha_dot, d1), drives.slip_ratio(fs[1], s.beta_dot, d2)
-        )
         self.slip_ratios = ca.Function(
             "slip_ratios", [x, fs, p], [slip], ["x", "f_supply", "p"], ["slip"]
         )
@@ -177,12 +241,12 @@ class CraneModel(NamedLayout):
     def _disturbed(self, x, fs, p, ps, M, rhs) -> None:
         """``f_disturbed`` and ``mass_rhs_disturbed`` (see the class docstring)."""
         d = ca.SX.sym("d", len(wind.DISTURBANCES))
-        rhs_d = rhs + wind.generalised_force(x[: len(energies.COORDINATES)], ps, d)
-        qd = x[len(energies.COORDINATES) :]
+        n_q = len(energies.COORDINATES)
+        rhs_d = rhs + wind.generalised_force(x[:n_q], ps, d)
+        qd = x[n_q : 2 * n_q]
         names = ["x", "f_supply", "p", "d"]
-        self.f_disturbed = ca.Function(
-            "f_disturbed", [x, fs, p, d], [ca.vertcat(qd, ca.solve(M, rhs_d))], names, ["xdot"]
-        )
+        xdot = ca.vertcat(qd, ca.solve(M, rhs_d), self.drive_rates(x, fs, p))
+        self.f_disturbed = ca.Function("f_disturbed", [x, fs, p, d], [xdot], names, ["xdot"])
         self.mass_rhs_disturbed = ca.Function(
             "mass_rhs_disturbed", [x, fs, p, d], [M, rhs_d], names, ["M", "rhs"]
         )

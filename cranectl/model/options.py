@@ -36,3 +36,17 @@ class ModelOptions:
             "check": "positive",
         },
     )
+    drive_control: tuple[str, str] = field(
+        default=("vf", "vf"),
+        metadata={
+            "doc": "how the (slewing, hoist) converters drive their motors, 'vf' | 'speed' "
+            "(cranectl.model.drives.CONTROLS); a speed loop adds its states to the layout",
+            "derived": "motors.<drive>.control",
+        },
+    )
+
+    def __post_init__(self):
+        from .drives import CONTROLS
+
+        if len(self.drive_control) != 2 or not set(self.drive_control) <= set(CONTROLS):
+            raise ValueError(f"drive_control is {self.drive_control}; expected two of {CONTROLS}")

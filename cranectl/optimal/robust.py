@@ -3,11 +3,13 @@
 ``optimal.robust`` names the scenario cranes (rope length and load mass off by given
 fractions, :class:`cranectl.problem.schema.Robust`): the nominal crane and ``scenarios``
 cranes evenly spaced on the diagonal from (low rope, low mass) to (high rope, high mass),
-the nominal counted once. Each scenario is the crane OCP of
-:func:`~.statement.build_crane_ocp` for that crane (built once, with its scales), started
-from that crane's own initial state but with the *nominal* initial converter references
-(the commands are one and the same); :func:`cranectl.transcription.scenarios.stack_scenarios`
-shares the reference rates
+then, with ``slip`` given, ``scenarios`` cranes whose slewing motor's critical slip is off
+(:meth:`~cranectl.problem.schema.Motor.with_slip_error`), the nominal counted once. Each
+scenario is the crane OCP of :func:`~.statement.build_crane_ocp` for that crane (built once,
+with its scales), started from that crane's own initial state under the *nominal* initial
+converter references (the commands are one and the same; a slip scenario's motor holds its
+crane under them only creeping, :func:`cranectl.problem.setup.under_references`);
+:func:`cranectl.transcription.scenarios.stack_scenarios` shares the reference rates
 among them. The nominal crane must end on its steady motion, and every scenario crane with
 its residual sway amplitude bounded by ``optimal.residual_sway``; the cost is the
 scenarios' mean. Asking the other cranes to be steady at T as well (drive speeds, spring
@@ -26,6 +28,7 @@ import numpy as np
 
 from ..errors import OCPError, ProblemError
 from ..problem import Problem, Setup, bind
+from ..problem.setup import under_references
 from ..transcription import Guess, OCPResult, Transcription
 from ..transcription.scenarios import stack_scenarios
 from .blocks import REFERENCES
@@ -63,7 +66,8 @@ def scenario_problems(problem: Problem, spread: float = 1.0) -> list[Problem]:
     n = int(rob.scenarios)
     if n < 2:
         raise ProblemError("optimal.robust.scenarios", f"is {n}; need at least 2 scenarios")
-    for name, (lo, hi) in (("rope_length", rob.rope_length), ("mass", rob.mass)):
+    for name, (lo, hi) in (("rope_length", rob.rope_length), ("mass", rob.mass),
+                           ("slip", rob.slip)):  # fmt: skip
         if lo <= -1:
             raise ProblemError(f"optimal.robust.{name}", f"is [{lo:g}, {hi:g}]; need errors > -1")
     cranes = [problem]  # the nominal first: its commands are re-simulated and reported
@@ -75,6 +79,16 @@ def scenario_problems(problem: Problem, spread: float = 1.0) -> list[Problem]:
         crane = dataclasses.replace(problem.crane, m=problem.crane.m * (1 + mass))
         initial = dataclasses.replace(problem.initial, u0=problem.initial.u0 * (1 + rope))
         cranes.append(problem.replace(crane=crane, initial=initial))
+    if rob.slip != (0.0, 0.0):  # the slewing motor's slip: an axis of its own
+        for e in spread * np.linspace(rob.slip[0], rob.slip[1], n):
+            if np.isclose(e, 0.0):
+                continue
+            try:
+                slew = problem.motors.slew.with_slip_error(float(e))
+            except ValueError as exc:
+                raise ProblemError("optimal.robust.slip", str(exc)) from None
+            motors = dataclasses.replace(problem.motors, slew=slew)
+            cranes.append(problem.replace(motors=motors))
     return cranes
 
 
@@ -110,7 +124,7 @@ class RobustOptimizer:
         refs = np.vstack([self.cocps[0].sample(nominal, n) for n in REFERENCES])
         coords = self.cocps[0].variables.coords
         guesses = [
-            simulated_guess(dataclasses.replace(s, f0=self._f0), nominal.t_grid, refs, coords)
+            simulated_guess(under_references(s, self._f0), nominal.t_grid, refs, coords)
             for s in setups
         ]
         self.guess = Guess(x=np.vstack([g.x for g in guesses]), u=guesses[0].u, T=guesses[0].T)
@@ -130,7 +144,7 @@ class RobustOptimizer:
     def _stacked_parameters(self, setups: list[Setup]) -> np.ndarray:
         """``P`` of every scenario, with the nominal initial references (shared commands)."""
         fields = self.cocps[0].fields
-        shared = [dataclasses.replace(s, f0=self._f0) for s in setups]
+        shared = [under_references(s, self._f0) for s in setups]
         return np.concatenate([numeric_parameters(s, fields) for s in shared])
 
     def solve(self) -> OptimalResult:

@@ -173,7 +173,8 @@ def _build(cls: type, data: Any, path: str) -> Any:
     if not isinstance(data, dict):
         raise ProblemError(path, f"must be a mapping, got {describe(data)}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    # A field derived from another section (its metadata says which) is not a file key.
+    fields = {f.name: f for f in dataclasses.fields(cls) if "derived" not in f.metadata}
     for key in data:
         if key not in fields:
             close = difflib.get_close_matches(str(key), list(fields), n=1)

@@ -10,7 +10,11 @@ from .schema import Motor, Problem
 
 def motor_parameters(motor: Motor) -> dict[str, float]:
     """The drive's numbers by :data:`cranectl.model.drives.DRIVE_PARAMETERS` name."""
-    values = (motor.i, motor.eta, motor.M_cr, motor.omega_0, motor.s_cr * motor.omega_0, motor.f_n)
+    values = (
+        motor.i, motor.eta, motor.M_cr, motor.omega_0, motor.s_cr * motor.omega_0, motor.f_n,
+        motor.speed_bandwidth, motor.speed_damping, motor.torque_limit * motor.M_n,
+        motor.current_lag,
+    )  # fmt: skip
     return dict(zip(drives.DRIVE_PARAMETERS, values, strict=True))
 
 

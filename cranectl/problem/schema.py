@@ -113,6 +113,22 @@ class Motor:
     slip_compensation_time: float = _pos(
         "s", "filter time constant of the slip compensation's torque estimate", default=0.1
     )
+    control: Literal["vf", "speed"] = field(default="vf", metadata={"doc": (
+        "'vf': constant V/f, the reference a supply frequency; 'speed': a vector drive's "
+        "PI speed loop, the reference a speed in Hz (omega_0 f/f_n at the motor)")})  # fmt: skip
+    speed_bandwidth: float = _pos(
+        "rad/s",
+        "speed loop: closed-loop natural frequency omega_c on the drive inertia (rule: well "
+        "above the transmission's elastic mode, 9.7 rad/s for the paper's slewing gear)",
+        default=40.0,
+    )
+    speed_damping: float = _pos("-", "speed loop: damping ratio zeta_c", default=0.7)
+    torque_limit: float = _pos(
+        "-", "speed loop: torque limit as a multiple of M_n (below M_cr/M_n)", default=2.0
+    )
+    current_lag: float = _pos(
+        "s", "speed loop: the current loop as a first-order lag tau_c", default=0.002
+    )
 
     @property
     def lam(self) -> float:
@@ -139,6 +155,15 @@ class Motor:
         return drives.SlipCompensation(
             gain, self.slip_compensation_time, self.s_n * self.f_n, self.i * self.eta * self.M_n
         )
+
+    def with_slip_error(self, error: float) -> Motor:
+        """The motor with its rotor resistance off by the fraction ``error``: the slip at any
+        torque (``s_n``, ``s_cr``) scales by ``1 + e``, the breakdown torque and ``λ`` stay;
+        the knob is ``ω_n' = ω₀ − (1 + e)(ω₀ − ω_n)`` (scaling ``λ`` would move ``M_cr``)."""
+        omega_n = self.omega_0 - (1.0 + error) * (self.omega_0 - self.omega_n)
+        if not error > -1 or omega_n <= 0:
+            raise ValueError(f"a slip error of {error:+g} leaves no motor (omega_n = {omega_n:g})")
+        return dataclasses.replace(self, omega_n=omega_n)
 
     @property
     def torque_limit_axis(self) -> float:
@@ -246,8 +271,10 @@ class Robust:
     """Scenario cranes of the robust start-up: one set of commands for all of them.
 
     The nominal crane and ``scenarios`` cranes evenly spaced on the diagonal from (low rope
-    length, low mass) to (high rope length, high mass), the nominal counted once; each
-    error is a fraction of the nominal value.
+    length, low mass) to (high rope length, high mass), then (``slip`` given) ``scenarios``
+    cranes of nominal rope and mass whose slewing motor's critical slip is evenly spaced
+    over ``slip`` (its own axis: a hot motor is no heavier load), the nominal counted once;
+    each error is a fraction of the nominal value.
     """
 
     rope_length: tuple[float, float] = field(
@@ -257,6 +284,14 @@ class Robust:
     mass: tuple[float, float] = field(
         default=(0.0, 0.0),
         metadata={"unit": "-", "doc": "load-mass errors [low, high] (fractions of m)"},
+    )
+    slip: tuple[float, float] = field(
+        default=(0.0, 0.0),
+        metadata={
+            "unit": "-",
+            "doc": "slewing motor's critical-slip errors [low, high] (fractions; a rotor "
+            "resistance off by that much, Motor.with_slip_error): an axis of its own",
+        },
     )
     scenarios: int | float = _pos(
         "-", "number of scenario cranes (>= 2)", "positive_int", default=3
@@ -353,6 +388,14 @@ class Problem:
     def pendulum_period(self) -> float:
         """Small-sway period of the load at the initial rope length, ``2π √(u0/g)`` [s]."""
         return 2 * math.pi * math.sqrt(self.initial.u0 / self.crane.g)
+
+    def __post_init__(self):
+        # One owner: the model's drive layout follows motors.<drive>.control.
+        control = (self.motors.slew.control, self.motors.hoist.control)
+        if self.model.drive_control != control:
+            object.__setattr__(
+                self, "model", dataclasses.replace(self.model, drive_control=control)
+            )
 
     def replace(self, **changes: Any) -> Problem:
         """A copy with whole sections replaced (dotted keys, ``crane.m=3000``, are

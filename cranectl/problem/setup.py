@@ -6,6 +6,7 @@ model, the parameter vector and the initial state itself.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -30,7 +31,7 @@ class Setup:
     p
         Numeric model parameters ``p`` (in the order of ``model.parameter_names``).
     x0
-        Initial state (12,) from ``problem.initial``.
+        Initial state (nx,) from ``problem.initial``.
     f0
         Converter references at t = 0 [Hz] (2,): the rated frequencies in steady motion,
         else the references whose Kloss torques hold the elastic torques, ``M_i = −M_el,i``
@@ -81,8 +82,15 @@ def initial_state(problem: Problem) -> np.ndarray:
     """
     c, u0 = problem.crane, problem.initial.u0
     if problem.initial.state == "paper":
-        x0 = np.zeros(12)
-        x0[[0, 1, 4, 5]] = [c.M0 / c.C1, c.n * u0 / c.r, c.z, u0]
+        model = build_model(problem.model)
+        x0 = model.pack_state(alpha=c.M0 / c.C1, beta=c.n * u0 / c.r, x=c.z, u=u0)
+        if model.drive_state_names:  # a speed loop holds what the V/f reference would
+            p = parameter_vector(problem)
+            y = model.output(np.array(model.outputs(x0, np.zeros(model.nu), p)).ravel())
+            held = model.holding_drive_states([-y.M_el1, -y.M_el2], p)
+            values = dict(zip(model.state_names, x0, strict=True))
+            values.update(zip(model.drive_state_names, held, strict=True))
+            x0 = model.pack_state(values)
         return x0
     f_n = tuple(rated_frequencies(problem))
     p = tuple(parameter_vector(problem))
@@ -107,11 +115,42 @@ def steady_initial_motion(problem: Problem) -> equilibrium.SteadyMotion:
 
 
 def references_for(problem: Problem, torques, speeds) -> np.ndarray:
-    """Converter references [Hz] at which the motors deliver ``torques`` at ``speeds``."""
+    """Converter references [Hz] at which the motors deliver ``torques`` at ``speeds`` (a
+    speed loop's: the speed itself, in the converter's Hz)."""
     motors = (problem.motors.slew, problem.motors.hoist)
     return np.array(
         [
             float(drives.supply_frequency(M, w, motor_parameters(m)))
+            if m.control == "vf"
+            else float(w * m.i * m.f_n / m.omega_0)  # a speed loop: the speed it runs at
             for M, w, m in zip(torques, speeds, motors, strict=True)
         ]
     )
+
+
+def under_references(setup: Setup, f0: np.ndarray) -> Setup:
+    """The crane of ``setup`` started under the converter references ``f0`` of another crane
+    (the shared commands of a robust start-up, the nominal commands of a robustness run).
+
+    A crane at rest whose V/f slewing motor differs from the one ``f0`` was set for (another
+    rotor resistance) is not held by ``f0``: its motor delivers the holding torque
+    ``M = −M_el1`` only at another slip speed. Its own consistent initial state is then the
+    slow steady creep at which it does, ``i ω = ω₀ f₀/f_n − δ Δω_cr`` with
+    ``δ = μ/(1 + √(1 − μ²))``, ``μ = M/(i η M_cr)`` (drive, column and load turning at ω,
+    everything else as in ``setup.x0``); for a crane whose motor ``f0`` holds already (another
+    rope or load) ω = 0 and nothing changes.
+    """
+    model, x0 = setup.model, setup.x0
+    out = dataclasses.replace(setup, f0=np.asarray(f0, dtype=float))
+    s = model.state(x0)
+    if setup.problem.motors.slew.control != "vf" or abs(s.alpha_dot) > 0 or abs(s.phi_dot) > 0:
+        return out  # a speed loop holds any crane at its reference; a moving crane: as given
+    d = motor_parameters(setup.problem.motors.slew)
+    y = model.output(np.array(model.outputs(x0, np.zeros(model.nu), setup.p)).ravel())
+    mu = -y.M_el1 / (d["i"] * d["eta"] * d["M_cr"])
+    delta = mu / (1 + np.sqrt(1 - mu**2))
+    f_slew = model.input(np.asarray(f0, dtype=float)).f1
+    omega = (d["omega_0"] * f_slew / d["f_n"] - delta * d["domega_cr"]) / d["i"]
+    values = dict(zip(model.state_names, x0, strict=True))
+    values.update(alpha_dot=omega, phi_dot=omega, psi_dot=omega)
+    return dataclasses.replace(out, x0=model.pack_state(values))

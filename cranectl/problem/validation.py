@@ -55,6 +55,12 @@ def _check_motor(motors: Motors, name: str) -> None:
             f"is {m.M_cr:g} N m; must exceed M_n = {m.M_n:g} N m (overload ratio "
             "lambda = M_cr/M_n > 1)",
         )
+    if m.control == "speed" and m.torque_limit * m.M_n >= m.M_cr:
+        raise ProblemError(
+            f"{key}.torque_limit",
+            f"is {m.torque_limit:g} (x M_n = {m.torque_limit * m.M_n:g} N m); a speed loop's "
+            f"torque limit must stay below the breakdown torque M_cr = {m.M_cr:g} N m",
+        )
     if m.overload is not None:
         if m.overload <= 1:
             raise ProblemError(

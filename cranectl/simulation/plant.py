@@ -167,6 +167,8 @@ class Plant:
         model = self.model
         (y,) = call_with_arrays(signals_map, [X, np.zeros((model.nu, n)), self.p], [0])
         signals = dict(zip(model.output_names, y, strict=True))
+        for name in model.drive_state_names:  # the speed loops' states, by name
+            signals[name] = self.names.take(X, name)
         supply = supply_of(model, self.names, X)
         d = self.disturbance(t)
         f_map = self._f_d.map("f_d_on_grid", "serial", n, [2], [])

@@ -43,6 +43,10 @@ def simulator_for(
         compensation = tuple(m.compensation(m.slip_compensation or 1.0) for m in motors)
     else:
         compensation = (None, None)
+    # Slip compensation is a V/f converter's: a speed loop has no slip to compensate.
+    compensation = tuple(
+        c if m.control == "vf" else None for c, m in zip(compensation, motors, strict=True)
+    )
     return Simulator(
         setup.model, grid, method or s.method, s.rtol, s.atol,
         compile=compile, compensation=compensation,

@@ -161,6 +161,8 @@ class Simulator:
         tau = np.zeros((2, n)) if converter else np.hstack([program.tau, program.tau[:, -1:]])
         (y,) = call_with_arrays(self._signals, [X, tau, p], [0])
         signals = dict(zip(self.model.output_names, y, strict=True))
+        for name in self.model.drive_state_names:  # the speed loops' states, by name
+            signals[name] = self.names.take(X, name)
         if converter:
             refs = [f"{n}_ref" for n in self.model.input_names]
             supply = supply_of(self.model, self.names, X)

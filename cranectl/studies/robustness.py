@@ -2,8 +2,11 @@
 
 Every strategy of ``compare`` (the optimal references and each baseline's program) is
 computed once for the nominal crane, then simulated unchanged on cranes whose rope length
-(``initial.u0``) or load mass (``crane.m``) is off by a fraction ``e``; each run starts
-from that crane's own initial state and is measured against that crane's own steady motion.
+(``initial.u0``), load mass (``crane.m``), slewing motor's critical slip (its rotor
+resistance, :data:`PERTURBATIONS`) or resistance torque (``crane.M0``) is off by a fraction
+``e``; each run starts from that crane's own initial state (under the nominal initial
+references: the commands are the same) and is measured against that crane's own steady
+motion.
 The cranes are independent tasks on the Dask engine (:mod:`cranectl.studies.engine`: a local
 cluster, or ``--scheduler``).
 """
@@ -21,6 +24,7 @@ from ..errors import CraneError, ProblemError
 from ..optimal import Optimizer
 from ..optimal.robust import RobustOptimizer
 from ..problem import Problem, bind
+from ..problem.setup import under_references
 from ..simulation import SupplyProgram, run_program, simulator_for
 from ..simulation.baselines import baseline_strategies, design_mode
 from ..simulation.strategies import Strategy
@@ -28,8 +32,16 @@ from .compare import LABELS
 from .engine import EngineOptions, TaskFailure, run_tasks
 from .ranges import parse_values
 
-#: Perturbation (a crane quantity off by a fraction) -> (section, key) in the problem.
-PERTURBATIONS = {"rope_length": ("initial", "u0"), "mass": ("crane", "m")}
+#: Perturbation (a crane quantity off by a fraction) -> (section, key) in the problem;
+#: ``critical_slip`` is the slewing motor's rotor resistance
+#: (:meth:`cranectl.problem.schema.Motor.with_slip_error`, through ``motors.slew.omega_n``),
+#: ``resistance`` the resistance torque ``crane.M0``.
+PERTURBATIONS = {
+    "rope_length": ("initial", "u0"),
+    "mass": ("crane", "m"),
+    "critical_slip": ("motors", "slew"),
+    "resistance": ("crane", "M0"),
+}
 
 
 def parse_errors(text: str, option: str) -> np.ndarray:
@@ -42,15 +54,25 @@ def perturbed(problem: Problem, perturbation: str, error: float) -> Problem:
     """The crane with the quantity ``perturbation`` names scaled by ``1 + error``."""
     section, key = PERTURBATIONS[perturbation]
     part = getattr(problem, section)
+    if perturbation == "critical_slip":
+        try:
+            slew = part.slew.with_slip_error(error)
+        except ValueError as exc:
+            raise ProblemError("--slip-error", str(exc)) from None
+        return problem.replace(motors=dataclasses.replace(part, slew=slew))
     value = getattr(part, key) * (1.0 + error)
     return problem.replace(**{section: dataclasses.replace(part, **{key: value})})
 
 
 def run_crane(
-    problem: Problem, strategies: dict[str, Strategy], grid: np.ndarray, T: float
+    problem: Problem, strategies: dict[str, Strategy], grid: np.ndarray, T: float, f0=None
 ) -> dict[str, dict]:
-    """Metrics of every strategy's commands on ``problem``'s crane (runs in a worker)."""
+    """Metrics of every strategy's commands on ``problem``'s crane (runs in a worker), started
+    under the nominal initial references ``f0`` (:func:`~cranectl.problem.setup.under_references`;
+    None: the crane's own)."""
     setup = bind(problem)
+    if f0 is not None:
+        setup = under_references(setup, f0)
     sims = {sc: simulator_for(setup, grid, slip_compensation=sc) for sc in (False, True)}
     out = {}
     for key, strategy in strategies.items():
@@ -95,8 +117,9 @@ def run_robustness(
     if problem.optimal is None:
         raise ProblemError("optimal", "missing: robustness needs the optimal control problem")
     strategies, grid, T = nominal_strategies(problem)
+    f0 = bind(problem).f0
     tasks = {
-        (name, float(e)): (perturbed(problem, name, float(e)), strategies, grid, T)
+        (name, float(e)): (perturbed(problem, name, float(e)), strategies, grid, T, f0)
         for name, values in errors.items()
         for e in values
     }
