@@ -134,6 +134,13 @@ def test_the_loops_torque_is_limited_and_does_not_wind_up(speed):
     top = motor.omega_0 / motor.i
     assert np.max(tr["alpha_dot"]) < 1.1 * top
     assert tr["alpha_dot"][-1] == pytest.approx(top, rel=1e-3)
+    # a step a V/f converter cannot give (4.5x the critical slip) is one a speed loop can: its
+    # torque limit keeps the motor on the stable side of its Kloss curve
+    from cranectl.analysis.commandability import commandability
+
+    slip = commandability(tr, speed.problem)["max_slip_ratio_slew"]
+    mu = motor.torque_limit * motor.M_n / motor.M_cr
+    assert slip == pytest.approx(mu / (1 + math.sqrt(1 - mu**2)), rel=1e-3)
 
 
 def test_energy_balance_with_the_loop(speed):

@@ -68,3 +68,55 @@ def test_the_design_state_is_the_linear_ramps_mid_manoeuvre(setup):
     mode = design_mode(setup, grid, 20.0)
     assert mode.rope_length == pytest.approx(20.22, abs=0.02)
     assert mode.slew_speed == pytest.approx(0.035, rel=0.01)  # half the rated speed
+
+
+def _speed_setup():
+    import dataclasses
+
+    problem = paper_problem()
+    slew = dataclasses.replace(problem.motors.slew, control="speed")
+    return bind(problem.replace(motors=dataclasses.replace(problem.motors, slew=slew)))
+
+
+def _decay(t, nu):
+    """``(ω_d, ζ)`` from the first extrema of a free swing ``e^{−σt} cos(ω_d t + θ)``."""
+    k = np.nonzero((np.abs(nu[1:-1]) > np.abs(nu[:-2])) & (np.abs(nu[1:-1]) >= np.abs(nu[2:])))[0]
+    k = (k + 1)[np.abs(nu[k + 1]) > 1e-3 * np.max(np.abs(nu))][:4]
+    w_d = math.pi * (len(k) - 1) / (t[k[-1]] - t[k[0]])
+    sigma = math.log(abs(nu[k[0]] / nu[k[-1]])) * w_d / (math.pi * (len(k) - 1))
+    return w_d, sigma / math.hypot(sigma, w_d)
+
+
+@pytest.mark.parametrize(
+    ("drive", "zeta_notes"), [("vf", 0.479), ("vf+slip_compensation", 0.193), ("speed", 0.121)]
+)
+def test_each_drives_mode_is_the_decay_of_its_own_free_swing(setup, drive, zeta_notes):
+    """On each drive the mode identified on the linearised crane (with the compensation's
+    filters, or the speed loop's states) is what the simulated crane does when its load is
+    released along the mode shape from the steady motion; the damping is the drive's
+    (independently measured: ζ 0.479 V/f, 0.193 compensated, 0.121 with the motor speed held,
+    the independent model's sway-mode table)."""
+    s = _speed_setup() if drive == "speed" else setup
+    motors = (s.problem.motors.slew, s.problem.motors.hoist)
+    compensated = drive == "vf+slip_compensation"
+    comp = tuple(m.compensation(1.0) for m in motors) if compensated else (None, None)
+    mode = sway_mode(s.model, s.p, U, F, comp)
+    grid = np.arange(0.0, 25.0 + 1e-9, 0.01)
+    x_s = equilibrium.steady_motion(s.model, s.p, U, F).x
+    tau = np.array(s.model.drive_torques(x_s, F, s.p)).ravel()
+    df_s = np.array(
+        [
+            0.0 if c is None else c.rate(0.0, t) * c.time_constant
+            for c, t in zip(comp, tau, strict=True)
+        ]
+    )
+    program = SupplyProgram.constant(F - df_s, len(grid) - 1)
+    sim = simulator_for(s, grid, slip_compensation=compensated)
+    shape = mode.shape.real / np.max(np.abs(mode.shape[:6]))
+    n = s.model.nx
+    tail = shape[n:] if shape.size > n else np.zeros(2)  # the compensation filters, if any
+    runs = [sim.run(x_s + e * shape[:n], s.p, program, df_s + e * tail) for e in (0.0, 2e-3)]
+    w_d, zeta = _decay(grid, runs[1]["nu_t"] - runs[0]["nu_t"])
+    assert w_d == pytest.approx(mode.damped_frequency, rel=0.03)
+    assert zeta == pytest.approx(mode.damping_ratio, rel=0.08)
+    assert mode.damping_ratio == pytest.approx(zeta_notes, abs=0.03)

@@ -80,6 +80,8 @@ def key_rows(cls: type = Problem, prefix: str = "") -> list[KeyRow]:
     rows: list[KeyRow] = []
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
+        if "derived" in f.metadata:
+            continue  # set from another key (the loader rejects it in a file)
         key = f"{prefix}.{f.name}" if prefix else f.name
         hint = hints[f.name]
         inner = [a for a in typing.get_args(hint) if dataclasses.is_dataclass(a)]

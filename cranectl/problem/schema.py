@@ -285,14 +285,9 @@ class Robust:
         default=(0.0, 0.0),
         metadata={"unit": "-", "doc": "load-mass errors [low, high] (fractions of m)"},
     )
-    slip: tuple[float, float] = field(
-        default=(0.0, 0.0),
-        metadata={
-            "unit": "-",
-            "doc": "slewing motor's critical-slip errors [low, high] (fractions; a rotor "
-            "resistance off by that much, Motor.with_slip_error): an axis of its own",
-        },
-    )
+    slip: tuple[float, float] = field(default=(0.0, 0.0), metadata={"unit": "-", "doc": (
+        "slewing motor's critical-slip errors [low, high] (fractions; a rotor resistance "
+        "off by that much, Motor.with_slip_error): an axis of its own")})  # fmt: skip
     scenarios: int | float = _pos(
         "-", "number of scenario cranes (>= 2)", "positive_int", default=3
     )
@@ -404,5 +399,9 @@ class Problem:
 
 
 def problem_to_dict(problem: Problem) -> dict:
-    """The problem as plain data (for reports and JSON)."""
-    return dataclasses.asdict(problem)
+    """The problem as plain data (reports, JSON, a file's text; derived fields left out)."""
+    data = dataclasses.asdict(problem)
+    for f in dataclasses.fields(ModelOptions):
+        if "derived" in f.metadata:
+            data["model"].pop(f.name)
+    return data

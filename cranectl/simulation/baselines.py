@@ -74,17 +74,36 @@ register(StrategySpec("optimal", "optimal", "optimal", "tab:green"))
 register(StrategySpec("robust_optimal", "robust optimal", "optimal", "tab:cyan"))
 
 
-def design_mode(setup: Setup, grid: np.ndarray, T: float) -> SwayMode:
+#: The drive configurations a shaper can run on (:func:`drive_configuration`).
+CONFIGURATIONS = ("vf", "vf+slip_compensation", "speed")
+
+
+def drive_configuration(setup: Setup, compensated: bool) -> str:
+    """The slewing drive a strategy runs on: ``speed`` (a speed loop), ``vf`` or
+    ``vf+slip_compensation``."""
+    if setup.problem.motors.slew.control == "speed":
+        return "speed"
+    return "vf+slip_compensation" if compensated else "vf"
+
+
+def design_mode(setup: Setup, grid: np.ndarray, T: float, compensated: bool = False) -> SwayMode:
     """The sway mode the shapers are designed for: the tangential load mode of the model
-    linearised at the steady motion with the rope length and references of the linear
-    ramp's run at ``T/2`` (:func:`cranectl.model.modes.sway_mode`)."""
+    linearised at the steady motion with the rope length and supply of the linear ramp's run
+    at ``T/2`` (:func:`cranectl.model.modes.sway_mode`), on the drive the shaper runs on: the
+    model's (V/f or a speed loop), with ``compensated`` the V/f converters' slip
+    compensation in the loop (the twins' mode)."""
     linear = linear_ramp(setup.problem, setup.f0, grid, T)
     ramp = SupplyProgram.from_samples(grid, linear)
     tr = simulator_for(setup, grid, slip_compensation=False).run(setup.x0, setup.p, ramp)
     u_mid = float(np.interp(0.5 * T, tr.t, tr["u"]))
     f_mid = np.array([np.interp(0.5 * T, grid, row) for row in linear])
+    motors = (setup.problem.motors.slew, setup.problem.motors.hoist)
+    comp = tuple(
+        m.compensation(m.slip_compensation or 1.0) if compensated and m.control == "vf" else None
+        for m in motors
+    )
     try:
-        return sway_mode(setup.model, setup.p, u_mid, f_mid)
+        return sway_mode(setup.model, setup.p, u_mid, f_mid, comp)
     except (ValueError, ProblemError):  # no steady motion or overdamped: the pendulum alone
         w = float(shapers.pendulum_frequency(u_mid, setup.problem.crane.g))
         return SwayMode(u_mid, float("nan"), w, 0.0, float("nan"), w)
@@ -114,15 +133,21 @@ def _rescaled(refs: np.ndarray, f_target: np.ndarray) -> np.ndarray:
 
 
 def baseline_strategies(
-    setup: Setup, grid: np.ndarray, T: float, mode: SwayMode
+    setup: Setup, grid: np.ndarray, T: float, mode: SwayMode, twin_mode: SwayMode | None = None
 ) -> dict[str, Strategy]:
     """Every registered baseline (and twin) for a manoeuvre of length ``T`` on ``grid``.
 
-    A strategy its builder cannot make here (a shaper longer than ``T``) is returned with
-    ``program=None`` and the reason, so callers show it as left out instead of losing it.
+    ``mode`` is the sway mode of the drive as the model has it, ``twin_mode`` that of the V/f
+    drive with slip compensation (:func:`design_mode`; None: ``mode``): each shaper is
+    designed on the mode of the drive it runs on. A strategy its builder cannot make here (a
+    shaper longer than ``T``; a twin on a speed-controlled slewing drive, which has no slip to
+    compensate) is returned with ``program=None`` and the reason, so callers show it as left
+    out instead of losing it.
     """
     linear = linear_ramp(setup.problem, setup.f0, grid, T)
     design = Design(setup, grid, T, linear, mode)
+    twin_design = Design(setup, grid, T, linear, twin_mode or mode)
+    speed_loop = setup.problem.motors.slew.control == "speed"
     # The steady torque hardly depends on the rope length (the resistance carries it).
     f_sc = compensated_end(setup, linear[:, -1], mode.rope_length)
     out = {}
@@ -131,8 +156,12 @@ def baseline_strategies(
         if s.build is None:
             continue
         twin = key.endswith(TWIN)
-        refs = s.build(design)
         name = s.twin_label if twin else s.label
+        if twin and speed_loop:
+            reason = "slip compensation is a V/f converter's; the slewing drive runs a speed loop"
+            out[key] = Strategy(key, name, None, twin, reason)
+            continue
+        refs = s.build(twin_design if twin else design)
         if refs is None:
             reason = f"its shaper is longer than the {T:.4g} s manoeuvre"
             out[key] = Strategy(key, name, None, twin, reason)

@@ -135,17 +135,24 @@ class Simulator:
         self._signals = signals.map("signals_on_grid", "serial", n, [2], [])
 
     def run(
-        self, x0: np.ndarray, p: np.ndarray, program: SupplyProgram | TorqueProgram
+        self,
+        x0: np.ndarray,
+        p: np.ndarray,
+        program: SupplyProgram | TorqueProgram,
+        compensation0: np.ndarray | None = None,
     ) -> Trajectory:
         """Integrate from ``x0`` under ``program`` and evaluate every model output.
 
+        ``compensation0``: the slip compensations ``Δf`` at t = 0 [Hz] (default zero: the
+        converter starts uncompensated; a run from a steady motion starts at its ``Δf_ss``).
         The trajectory carries no steady reference (``steady`` is empty): that is analysis,
         added by :func:`cranectl.simulation.run.with_steady` where metrics need it.
         """
         converter = self.drive == "converter"
         X0 = np.concatenate([x0, program.f0]) if converter else np.asarray(x0, float)
         if self.compensated:
-            X0 = np.concatenate([X0, np.zeros(2)])  # the converter starts uncompensated
+            df0 = np.zeros(2) if compensation0 is None else np.asarray(compensation0, float)
+            X0 = np.concatenate([X0, df0])
         integrator_stats: dict = {}
         start = time.perf_counter()
         try:

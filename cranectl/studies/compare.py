@@ -10,7 +10,7 @@ same grid over the manoeuvre plus the same hold phase; every number comes from
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from ..optimal.robust import RobustOptimizer
 from ..problem import Problem, Setup, bind
 from ..simulation import Trajectory, run_program, simulator_for
 from ..simulation import strategies as registry
-from ..simulation.baselines import baseline_strategies, design_mode
+from ..simulation.baselines import baseline_strategies, design_mode, drive_configuration
 from ..simulation.strategies import LABELS
 
 __all__ = ["LABELS", "MAIN", "TABLE_METRICS", "Comparison", "compare", "run_baselines"]
@@ -84,6 +84,9 @@ class Comparison:
     commandability
         Strategy key -> :func:`cranectl.analysis.commandability.commandability` of its
         re-simulation (stable Kloss branch, references within the converter's range).
+    designs
+        Drive configuration (``vf``, ``vf+slip_compensation``, ``speed``) -> the sway mode
+        the shapers running on it are designed for, and the keys that use it.
     """
 
     trajectories: dict[str, Trajectory]
@@ -93,6 +96,7 @@ class Comparison:
     design: SwayMode
     left_out: dict[str, str]
     commandability: dict[str, dict]
+    designs: dict[str, tuple[SwayMode, tuple[str, ...]]] = field(default_factory=dict)
 
     def __post_init__(self):
         for key in self.metrics:
@@ -131,24 +135,32 @@ class Comparison:
 
 def run_baselines(
     setup: Setup, grid: np.ndarray, T: float
-) -> tuple[dict[str, Trajectory], dict[str, dict], SwayMode, dict[str, str]]:
+) -> tuple[dict[str, Trajectory], dict[str, dict], dict, dict[str, str]]:
     """Simulate every baseline of a manoeuvre of length ``T`` on ``grid`` (one simulator
-    with and one without slip compensation); returns trajectories, metrics, the sway mode
-    the shapers were designed for and the baselines left out (key -> reason)."""
+    with and one without slip compensation); returns trajectories, metrics, the designs
+    (drive configuration -> the sway mode its shapers were designed for and their keys,
+    :attr:`Comparison.designs`) and the baselines left out (key -> reason)."""
     plain = simulator_for(setup, grid, slip_compensation=False)
     compensated = simulator_for(setup, grid, slip_compensation=True)
-    mode = design_mode(setup, grid, T)
+    modes = {False: design_mode(setup, grid, T)}
+    if setup.problem.motors.slew.control == "vf":  # the twins' own mode
+        modes[True] = design_mode(setup, grid, T, compensated=True)
     trajectories, metrics, left_out = {}, {}, {}
-    for key, strategy in baseline_strategies(setup, grid, T, mode).items():
+    users: dict[bool, list[str]] = {sc: [] for sc in modes}
+    built = baseline_strategies(setup, grid, T, modes[False], modes.get(True))
+    for key, strategy in built.items():
         if strategy.program is None:
             left_out[key] = strategy.reason
             continue
+        if registry.spec(key).family == "shaper":
+            users[strategy.slip_compensation].append(key)
         sim = compensated if strategy.slip_compensation else plain
         tr = run_program(setup, strategy.program, grid, simulator=sim)
         trajectories[key] = tr
         end = None if key == "dol" else T  # direct-on-line: its settle time is its end
         metrics[key] = compute_metrics(tr, hold_start=T, manoeuvre_end=end)
-    return trajectories, metrics, mode, left_out
+    designs = {drive_configuration(setup, sc): (m, tuple(users[sc])) for sc, m in modes.items()}
+    return trajectories, metrics, designs, left_out
 
 
 def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> Comparison:
@@ -176,7 +188,8 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
     setup = bind(problem)  # once: the optimiser, the baselines and the robust OCP share it
     result = Optimizer(setup, verbose=verbose, compile=compile).solve()
     T = result.final_time  # the solved manoeuvre time (problem.optimal.final_time: its bound)
-    trajectories, metrics, mode, left_out = run_baselines(setup, result.trajectory.t, T)
+    trajectories, metrics, designs, left_out = run_baselines(setup, result.trajectory.t, T)
+    mode = designs[drive_configuration(setup, False)][0]
     trajectories["optimal"], metrics["optimal"] = result.trajectory, result.metrics
     if problem.optimal.robust is not None:
         robust = RobustOptimizer(
@@ -185,4 +198,4 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
         trajectories["robust_optimal"] = robust.trajectory
         metrics["robust_optimal"] = robust.metrics
     checks = {k: commandability(tr, problem) for k, tr in trajectories.items()}
-    return Comparison(trajectories, metrics, T, result, mode, left_out, checks)
+    return Comparison(trajectories, metrics, T, result, mode, left_out, checks, designs)

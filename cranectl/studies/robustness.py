@@ -86,7 +86,8 @@ def nominal_strategies(problem: Problem, verbose: bool = False):
     result = Optimizer(problem, verbose=verbose).solve()
     T, grid = result.final_time, result.trajectory.t
     setup = bind(problem)
-    built = baseline_strategies(setup, grid, T, design_mode(setup, grid, T))
+    twin = design_mode(setup, grid, T, compensated=True)  # each shaper on its drive's mode
+    built = baseline_strategies(setup, grid, T, design_mode(setup, grid, T), twin)
     strategies = {k: s for k, s in built.items() if s.program is not None}
     refs = np.vstack([result.trajectory["f1"], result.trajectory["f2"]])
     optimal = SupplyProgram.from_samples(grid, refs)

@@ -162,7 +162,8 @@ def recommendation(comp: Comparison) -> str:
 
 def shaper_design(comp: Comparison, problem: Problem) -> dict:
     """``comparison.json``'s ``shaper_design``: the identified mode the shapers are set on,
-    and for comparison the rope's damping of the pendulum alone, ``b / (2 m u √(g u))``."""
+    for comparison the rope's damping of the pendulum alone, ``b / (2 m u √(g u))``, and
+    ``by_drive``: each drive configuration's design (mode, and which strategies use it)."""
     mode, c = comp.design, problem.crane
     u = mode.rope_length
     return {
@@ -174,4 +175,14 @@ def shaper_design(comp: Comparison, problem: Problem) -> dict:
         "tangential_share": mode.tangential_share,
         "pendulum_frequency_rad_s": mode.pendulum_frequency,
         "pendulum_damping_ratio": c.b / (2 * c.m * u * math.sqrt(c.g * u)),
+        "by_drive": {
+            config: {
+                "frequency_rad_s": m.frequency,
+                "damping_ratio": m.damping_ratio,
+                "damped_frequency_rad_s": m.damped_frequency,
+                "rope_length_m": m.rope_length,
+                "strategies": list(keys),
+            }
+            for config, (m, keys) in comp.designs.items()
+        },
     }
