@@ -22,3 +22,8 @@ plant:
 mpc:
   solver: rti
   t_end: 45
+  # The gust's swing about the lean weighted as in mpc_gust.yaml (measured with the start-up's
+  # weights: 2.46 mrad tangential about the lean after the start-up; with these: 0.91).
+  weights:
+    speed: 0.01
+    sway: 2

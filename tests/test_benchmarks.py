@@ -123,3 +123,12 @@ def test_rockit_and_cranectl_optima_agree():
     # cranectl: mass-matrix form with its own row scaling) can converge to different local
     # optima (measured: 2.7e-4 apart in cost at N = 25, about 1 % at N <= 16).
     _agree(50)
+
+
+def test_acados_peer_needs_its_own_folder(monkeypatch, tmp_path):
+    """acados is optional: without a folder holding it the peer says how to install it."""
+    from benchmarks import acados_peer
+
+    monkeypatch.setattr("sys.argv", ["acados_peer", "--acados", str(tmp_path)])
+    with pytest.raises(SystemExit, match="--no-deps --target"):
+        acados_peer.main()
