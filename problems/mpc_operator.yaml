@@ -27,6 +27,11 @@ mpc:
   intervals: 25
   degree: 2
   compile: true
+  # The sway weighted ten times the default: with 0.1 the crane swung 20 mrad while it
+  # accelerated and 47 mrad while it stopped, calm 9.8 s and 10.5 s after reaching each
+  # speed (one period is 9.0 s); with 1: 3.7 s and 4.9 s (measured, --no-realtime).
+  weights:
+    sway: 1
   operator:
     slew: {0: 0.0, 2: 0.05, 24: 0.0}     # rad/s from each time on
     hoist: {0: 0.0, 2: 0.05, 24: 0.0}    # m/s lowering from each time on

@@ -60,7 +60,7 @@ def console_lines(data: dict) -> list[str]:
                 f"{'':>22s}step at {row['t_step_s']:g} s to {row['speed_rad_s']:.3g} rad/s: "
                 f"reached {_seconds(row['reached_s'])}, calm "
                 f"{_seconds(row.get('calm_after_reached_s'))} after, speed error "
-                f"{row.get('speed_error_fraction', float('nan')):.1%}"
+                f"{_percent(row.get('speed_error_fraction'))} a period after reaching"
             )  # fmt: skip
         if "mass_estimate" in m:
             me = m["mass_estimate"]
@@ -81,3 +81,8 @@ def console_lines(data: dict) -> list[str]:
 def _seconds(value: float | None) -> str:
     """A time for the terminal: ``26.7 s``, or ``never`` (not reached within the run)."""
     return "never" if value is None else f"{value:.3g} s"
+
+
+def _percent(value: float | None) -> str:
+    """A fraction for the terminal: ``4.2%``, or ``-`` (not measured)."""
+    return "-" if value is None else f"{value:.1%}"
