@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import io
+import json
 import logging
 import subprocess
 import sys
@@ -66,12 +67,13 @@ def test_a_broken_rule_is_reported_against_the_overridden_key():
     assert done.stderr.splitlines()[-1].startswith("error: crane.m: is 1e9 (--set)")
 
 
-def test_check_prints_nan_only_where_there_is_no_steady_motion():
+def test_check_never_prints_nan_and_refuses_a_column_its_motor_cannot_turn():
     fine = run_cli("check", PAPER)
     assert fine.returncode == EXIT_OK and "nan" not in fine.stdout
     weak = run_cli("check", PAPER, "--set", "crane.M0=1e6", "--set", "initial.state=static")
-    rows = [line for line in weak.stdout.splitlines() if "steady_" in line]
-    assert rows and all("nan" in r and "no steady motion" in r for r in rows)
+    assert weak.returncode == EXIT_BAD_INPUT and "nan" not in weak.stdout + weak.stderr
+    (line,) = weak.stderr.strip().splitlines()
+    assert line.startswith("error: crane.M0: is 1e+06 N m") and "never turns" in line
 
 
 def test_first_compile_announces_itself(tmp_path, monkeypatch, caplog):
@@ -162,3 +164,30 @@ def test_a_sweep_without_a_solved_point_says_infeasible_and_exits_4(tmp_path, mo
     stream = io.StringIO()
     verbs.sweep_progress(False, stream)({**points[0], "total": 2})
     assert "optimal: infeasible" in stream.getvalue()
+
+
+def test_a_sweep_in_which_nothing_ran_exits_4_with_its_table(tmp_path, monkeypatch, capsys):
+    """Every point failed, baselines too: no figure to draw, still sweep.md and exit 4 (not an
+    internal error), the message counting what failed."""
+    failed = {"status": "failed", "message": "IDAS failed"}
+    points = [{"final_time_s": T, "optimal": dict(failed), "ramp": dict(failed)} for T in (6, 8)]
+    monkeypatch.setattr(sweep, "run_sweep", lambda *a, **k: points)
+    code = cli.main(["sweep", str(PAPER), "--final-time", "6:8:2", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == EXIT_OCP_FAILED, err
+    assert "2 of 2 failed, 0 infeasible" in err.splitlines()[-1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.json", "sweep.md"]
+
+
+def test_a_sweep_into_another_problems_sweep_is_refused(tmp_path, capsys):
+    """Its points would be overwritten one by one while its sweep.json stayed the old one."""
+    points = tmp_path / "points"
+    points.mkdir()
+    theirs = points / sweep.point_name(20.0)
+    theirs.write_text(json.dumps({"final_time_s": 20.0, "problem": "another crane's key"}))
+    before = theirs.read_bytes()
+    code = cli.main(["sweep", str(PAPER), "--final-time", "20:22:2", "--out", str(tmp_path)])
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_BAD_INPUT
+    assert line.startswith("error: --out: ") and "holds a sweep of another problem" in line
+    assert theirs.read_bytes() == before and [p.name for p in points.iterdir()] == [theirs.name]

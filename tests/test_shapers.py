@@ -17,6 +17,7 @@ from cranectl.simulation.shapers import (
     SHAPERS,
     Shaper,
     ei,
+    ei_fixed_times,
     pendulum_frequency,
     residual_vibration,
     s_curve,
@@ -315,3 +316,24 @@ def test_pendulum_frequency():
     np.testing.assert_allclose(pendulum_frequency([1.0, 4.0], 9.81), np.sqrt(9.81) / [1, 2])
     with pytest.raises(ValueError):
         pendulum_frequency(0.0, 9.81)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.3, 0.574, 0.8])
+def test_the_fixed_time_ei_is_insensitive_where_the_free_time_one_has_no_design(zeta):
+    """Impulses at 0, T_d/2, T_d: V = vtol with a maximum at the design frequency, positive
+    amplitudes summing to 1; at ζ = 0 it is the exact EI; at ζ = 0.574 (the 3000 kg crane's
+    V/f mode) the free-time EI fails and this one holds V ≤ vtol over ±20 %."""
+    w, vtol = 0.63, 0.05
+    s = ei_fixed_times(w, zeta, vtol)
+    T_d = 2 * math.pi / (w * math.sqrt(1 - zeta**2))
+    np.testing.assert_allclose(s.times, [0.0, T_d / 2, T_d])
+    assert np.all(s.amplitudes > 0)
+    v = residual_vibration(s, w * np.array([0.98, 1.0, 1.02]), zeta)
+    assert v[1] == pytest.approx(vtol, abs=1e-9) and max(v[0], v[2]) <= vtol + 1e-6
+    if zeta == 0:
+        np.testing.assert_allclose(s.amplitudes, ei(w, 0.0, vtol).amplitudes, atol=1e-9)
+    if zeta > 0.55:
+        with pytest.raises(RuntimeError):
+            ei(w, zeta, vtol)
+        band = residual_vibration(s, w * np.linspace(0.8, 1.2, 41), zeta)
+        assert np.max(band) <= vtol + 2e-3

@@ -84,3 +84,34 @@ def _coarse():
     setup = bind(paper_problem())
     grid = np.arange(0, 26.0 + 1e-9, 0.02)
     return setup, grid, baseline_strategies(setup, grid, 20.0, _mode(20.2))
+
+
+def test_a_heavily_damped_mode_gets_the_fixed_time_ei_and_says_so(strategies):
+    """ζ = 0.574 (the 3000 kg crane's V/f mode): the free-time EI has no solution, the
+    baseline is the fixed-time EI, with a note; the others are as documented."""
+    setup, grid, _ = strategies
+    w = MODE.frequency
+    damped = SwayMode(22.0, 0.035, w, 0.574, 1.0, w)
+    found = baseline_strategies(setup, grid, 20.0, damped)
+    for key in ("ei", "ei+sc"):
+        assert found[key].program is not None and "0, T_d/2, T_d" in found[key].note
+    assert all(not s.note for k, s in found.items() if not k.startswith("ei"))
+    ramp = _refs(found["ramp"].program, grid)
+    ei = _refs(found["ei"].program, grid)
+    assert np.isclose(ei[0, -1], ramp[0, -1]) and not np.allclose(ei[0], ramp[0])
+
+
+def test_a_baseline_that_cannot_be_designed_is_left_out_with_its_reason(strategies):
+    setup, grid, _ = strategies
+
+    def impossible(design):
+        raise RuntimeError("no design on this mode")
+
+    registry.register(registry.StrategySpec("never", "never", "shaper", "k", impossible))
+    try:
+        found = baseline_strategies(setup, grid, 20.0, MODE)
+    finally:
+        registry.unregister("never")
+    assert found["never"].program is None
+    assert found["never"].reason == "cannot be designed here: no design on this mode"
+    assert found["ramp"].program is not None

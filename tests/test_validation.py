@@ -155,13 +155,13 @@ CASES = [
         "steady-slew-motor-too-weak",
         braking_raw,
         {"crane.M0": 2.0e5},
-        ["crane.M0", "200000", "9.907e+04"],
+        ["crane.M0", "200000", "99.07 kN·m", "never turns"],
     ),
     (
         "steady-hoist-motor-too-weak",
         braking_raw,
         {"crane.m": 2.0e5},
-        ["crane.m", "200000", "steady"],
+        ["crane.m", "200000", "breakdown torque", "runs away"],
     ),
     (
         "steady-motion-not-found",
@@ -383,22 +383,61 @@ def test_no_shipped_problem_file_warns(name):
     assert "warning" not in res.stderr and "Traceback" not in res.stderr
 
 
-@pytest.mark.parametrize("u0", ["5000", "40", "0.01"])
-def test_a_rope_that_cannot_hang_under_the_boom_tip_is_refused(u0):
+@pytest.mark.parametrize("u0", ["5000", "300", "0.01"])
+def test_a_rope_that_no_boom_crane_could_hang_is_refused(u0):
     res = run_cli("check", PAPER, "--set", f"initial.u0={u0}")
     assert res.returncode == 2
     (line,) = res.stderr.strip().splitlines()
     assert line.startswith("error: initial.u0: ") and f"is {u0} m" in line
-    assert ("boom-tip height 40 m" in line) == (float(u0) >= 40)
 
 
-def test_a_changed_crane_with_the_papers_calibration_is_told_what_to_recalibrate():
+def test_a_rope_as_long_as_the_outreach_is_a_tall_crane_warned_to_give_its_tip_height():
+    """30 m of rope on a 30 m outreach: no tip height given, so not refused; the warning names
+    the key that would let it be checked."""
+    res = run_cli("check", PAPER, "--set", "initial.u0=30", "--set", "crane.z=30")
+    assert res.returncode == EXIT_OK, res.stderr
+    (line,) = [ln for ln in res.stderr.splitlines() if "crane.tip_height" in ln]
+    assert line.startswith("warning: initial.u0: ") and "outreach crane.z = 30 m" in line
+
+
+@pytest.mark.parametrize(
+    ("u0", "tip", "where"), [("40", "35", "hang below the ground"), ("28", "30", "whole run")]
+)
+def test_the_rope_is_checked_against_a_given_tip_height_at_the_start_and_end(u0, tip, where):
+    """At 28 m on a 30 m tip the load starts clear, but lowered for the start-up and its hold
+    (about 45 s at 0.084 m/s, 3.8 m) it reaches the ground."""
+    res = run_cli("check", PAPER, "--set", f"initial.u0={u0}", "--set", f"crane.tip_height={tip}")
+    assert res.returncode == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith("error: initial.u0: ") and where in line
+    assert f"crane.tip_height = {tip} m" in line
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "numbers"),
+    [("crane.m", "100000", ("61.31 kN·m", "48.3 kN·m")), ("crane.M0", "120000", ("99.07 kN·m",))],
+)
+def test_a_crane_its_motors_cannot_move_is_refused_naming_the_limit(key, value, numbers):
+    """The hoist cannot hold a load beyond its breakdown torque; the slewing motor cannot turn
+    a column whose resistance exceeds its largest torque: exit 2, no nan, no solver output."""
+    res = run_cli("check", PAPER, "--set", f"{key}={value}")
+    assert res.returncode == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith(f"error: {key}: is {value} ") and "nan" not in line
+    assert all(n in line for n in numbers) and "i eta M_cr" in line
+
+
+def test_a_changed_outreach_with_the_papers_calibration_is_told_what_to_recalibrate():
+    """The load and the rope are operating variables: no warning; another outreach keeps the
+    paper's boom in I3 and its fitted M0."""
+    res = run_cli("check", PAPER, "--set", "crane.m=5000", "--set", "initial.u0=12")
+    assert res.returncode == EXIT_OK and "warning" not in res.stderr, res.stderr
     res = run_cli("check", PAPER, "--set", "crane.m=5000", "--set", "crane.z=30")
     assert res.returncode == EXIT_OK, res.stderr
     (line,) = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
-    assert "crane.m, crane.z differ" in line
-    assert "recalibrate crane.I3, crane.C1, crane.M0" in line
-    mine = ["crane.m=5000", "crane.I3=3e6", "crane.C1=5e6", "crane.M0=30000"]
+    assert "crane.z = 30 m differs from the paper's 40 m outreach" in line
+    assert "recalibrate crane.I3 and crane.M0 for this crane" in line
+    mine = ["crane.z=30", "crane.I3=3e6", "crane.M0=30000"]
     res = run_cli("check", PAPER, *sum((["--set", s] for s in mine), []))
     assert res.returncode == EXIT_OK and "warning" not in res.stderr
 

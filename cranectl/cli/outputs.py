@@ -7,6 +7,8 @@ a Ctrl-C); each file is renamed into place atomically (:mod:`cranectl.io`).
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 from .. import errors
@@ -26,8 +28,21 @@ class Outputs:
         self._check_folder()
 
     def _check_folder(self) -> None:
+        """Refuse, before any work, a folder that is a file or cannot be created or written:
+        a probe folder is made (and removed) in its nearest existing ancestor."""
         if self.folder.exists() and not self.folder.is_dir():
             raise errors.ProblemError("--out", f"{self.folder} exists and is not a folder")
+        ancestor = self.folder.absolute()
+        while not ancestor.exists():
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            raise errors.ProblemError("--out", f"{self.folder}: {ancestor} is not a folder")
+        try:
+            os.rmdir(tempfile.mkdtemp(prefix=".cranectl-probe-", dir=ancestor))
+        except OSError as exc:
+            raise errors.ProblemError(
+                "--out", f"{self.folder}: cannot write in {ancestor} ({exc.strerror})"
+            ) from None
 
     def bytes(self, name: str, data: bytes) -> None:
         self.files[name] = data
@@ -48,4 +63,9 @@ class Outputs:
         self._check_folder()
         # After a Ctrl-C nothing is published, even if CasADi swallowed the interrupt.
         with INTERRUPTS.publishing():
-            return [atomic_write_bytes(self.folder / n, data) for n, data in self.files.items()]
+            try:
+                return [atomic_write_bytes(self.folder / n, d) for n, d in self.files.items()]
+            except OSError as exc:  # e.g. the disk filled up since the start
+                raise errors.ProblemError(
+                    "--out", f"{self.folder} cannot be written: {exc.strerror} ({exc.filename})"
+                ) from None

@@ -7,6 +7,9 @@ Each loads its problem, runs its study and publishes its files through
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import math
 from pathlib import Path
 
 from .. import errors
@@ -128,15 +131,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check = dominance(fronts)
     out.json("sweep.json", {"points": points, "fronts": fronts, "dominance": check})
     out.text("sweep.md", sweep_markdown(points))
-    out.figures({"tradeoff": build_trade_off_figure(trade_off_rows(points))})
-    out.figures({"fronts": build_front_figure(fronts, LABELS)})
+    rows = trade_off_rows(points)
+    if rows:  # nothing solved or simulated: no figure, the table says why
+        out.figures({"tradeoff": build_trade_off_figure(rows)})
+    if fronts:
+        out.figures({"fronts": build_front_figure(fronts, LABELS)})
     out.commit()
     _say(args, sweep_markdown(points))
     words = dominance_words(check)
     _say(args, f"optimal front dominates every baseline point (calm 15-40 s): {words}")
-    _say(args, f"wrote sweep.json, sweep.md, tradeoff.png, fronts.png and points/ to {args.out}")
+    _say(args, f"wrote {', '.join(out.files)} and points/ to {args.out}")
     if not solved_count(points):  # the files say so too; the exit code must
-        raise errors.OCPError(no_solution_message(args.final_time))
+        raise errors.OCPError(no_solution_message(args.final_time, points))
     return errors.EXIT_OK
 
 
@@ -190,17 +196,22 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 def cmd_check(args: argparse.Namespace) -> int:
     from ..problem import load_problem
     from ..problem.derived import derived_quantities
+    from ..problem.messages import last_line
     from ..studies.control_check import ramp_agreement
 
     problem = load_problem(args.problem, args.set)
     derived = derived_quantities(problem)
     print(f"{args.problem}: valid ({problem.name})")
     for name, (value, unit, formula) in derived.items():
-        print(f"  {name:32s} {value:12.6g} {unit:6s}  {formula}")
+        text = f"{value:12.6g}" if math.isfinite(value) else f"{'—':>12s}"
+        print(f"  {name:32s} {text} {unit:6s}  {formula}")
+    solver_output = io.StringIO()  # CasADi's warnings of a failed run: summarised below
     try:
-        agreement = ramp_agreement(problem)
+        with contextlib.redirect_stderr(solver_output):
+            agreement = ramp_agreement(problem)
     except (RuntimeError, errors.CraneError) as exc:  # a crane the ramp cannot run
-        print(f"control model vs full model: not compared ({str(exc).splitlines()[-1]})")
+        why = str(exc) if isinstance(exc, errors.CraneError) else "IDAS failed"
+        print(f"control model vs full model: not compared (the linear ramp: {last_line(why)})")
     else:
         print("\n".join(agreement.lines()))
     return errors.EXIT_OK

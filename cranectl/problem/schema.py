@@ -76,7 +76,10 @@ class Crane:
     g: float = _pos("m/s^2", "gravitational acceleration")
     M0: float = _pos("N m", "resistance torque in the slewing part at the column axis", "nonneg")
     tip_height: float | None = _pos(
-        "m", "height of the boom tip above the ground (not given: the outreach z)", default=None
+        "m",
+        "height of the boom tip above the ground; the rope must stay shorter at the start and "
+        "the end of the run (not given: not checked, a warning where the rope reaches crane.z)",
+        default=None,
     )
 
 

@@ -34,8 +34,7 @@ def check_physics(p: Problem) -> None:
         raise ProblemError("simulation.dt", f"is {s.dt:g} s; must not exceed t_end = {s.t_end:g} s")
     if s.rtol >= 1:
         raise ProblemError("simulation.rtol", f"is {s.rtol:g}; expected a relative tolerance < 1")
-    if p.initial.state == "steady":
-        _check_steady_possible(p)
+    _check_drives_can_move(p)
     if p.optimal is not None:
         _check_optimal(p, p.optimal)
 
@@ -83,67 +82,120 @@ def _check_motor(motors: Motors, name: str) -> None:
 
 #: Shortest rope the point-mass pendulum of the model stands for [m].
 MIN_ROPE = 0.25
+#: Longest rope any boom crane could hang [m]: the tallest boom tips stand about 250 m high.
+MAX_ROPE = 300.0
 #: The paper's crane: the calibrated keys and the geometry they were calibrated for.
 PAPER_CALIBRATION = {"I3": 4920738.85, "C1": 6626669.045, "M0": 35983.0}
 PAPER_GEOMETRY = {"crane.m": 2000.0, "crane.z": 40.0, "initial.u0": 20.0}
 
 
+def run_length(p: Problem) -> tuple[float, str]:
+    """Length of the run the problem asks for [s] and the keys it comes from: the optimal
+    manoeuvre and its hold (default 2.5 pendulum periods), else ``simulation.t_end``."""
+    opt = p.optimal
+    if opt is None or opt.kind == "cycle":
+        return p.simulation.t_end, "simulation.t_end"
+    hold = 2.5 * p.pendulum_period if opt.hold is None else opt.hold
+    return opt.final_time + hold, "optimal.final_time + optimal.hold"
+
+
+def lowered_rope(p: Problem) -> tuple[float, str]:
+    """Rope length at the end of the run if the hoist lowers at its synchronous load speed
+    throughout, ``u0 + ω₀ r t_run / (i n)`` [m] (an estimate: slower while it starts, a
+    little faster while it regenerates), and the keys of ``t_run``."""
+    h, c = p.motors.hoist, p.crane
+    t_run, keys = run_length(p)
+    return p.initial.u0 + h.omega_0 / h.i * c.r / c.n * t_run, keys
+
+
 def _check_rope(p: Problem) -> None:
-    """The load hangs between the boom tip and the ground: ``1 m ≤ u0 < tip height``."""
+    """The load hangs between the boom tip and the ground: ``MIN_ROPE ≤ u0``, ``u0 <
+    MAX_ROPE`` whatever the crane, and ``u < crane.tip_height`` at the start and (lowered
+    at the synchronous speed) at the end of the run where the tip height is given; without
+    it, a warning where the rope reaches the outreach."""
     u0, c = p.initial.u0, p.crane
-    height = c.tip_height if c.tip_height is not None else c.z
-    where = "crane.tip_height" if c.tip_height is not None else "no crane.tip_height: crane.z"
-    if u0 >= height:
-        raise ProblemError(
-            "initial.u0",
-            f"is {u0:g} m; the load would hang below the ground: the rope must be shorter "
-            f"than the boom-tip height {height:g} m ({where})",
-        )
     if u0 < MIN_ROPE:
         raise ProblemError(
             "initial.u0",
             f"is {u0:g} m; at least {MIN_ROPE:g} m of rope must hang below the boom tip (the "
             "model's load is a point mass on a pendulum)",
         )
+    if u0 >= MAX_ROPE:
+        raise ProblemError(
+            "initial.u0",
+            f"is {u0:g} m; no boom crane hangs a rope that long (the tallest boom tips stand "
+            f"about 250 m high; at most {MAX_ROPE:g} m here)",
+        )
+    end, keys = lowered_rope(p)
+    if c.tip_height is None:
+        if max(u0, end) >= c.z:
+            warnings.warn(
+                f"initial.u0: the rope ({u0:g} m, about {end:.3g} m at the end of the run) "
+                f"is not shorter than the outreach crane.z = {c.z:g} m; set crane.tip_height "
+                "to check that the load stays above the ground",
+                stacklevel=5,
+            )
+        return
+    if u0 >= c.tip_height:
+        raise ProblemError(
+            "initial.u0",
+            f"is {u0:g} m; the load would hang below the ground: the rope must be shorter "
+            f"than the boom-tip height crane.tip_height = {c.tip_height:g} m",
+        )
+    if end >= c.tip_height:
+        raise ProblemError(
+            "initial.u0",
+            f"is {u0:g} m; lowered for the whole run ({keys} = {run_length(p)[0]:.3g} s at "
+            f"the hoist's synchronous speed) the rope reaches about {end:.3g} m and the load "
+            f"the ground (crane.tip_height = {c.tip_height:g} m): expected a shorter rope or "
+            "run",
+        )
 
 
 def calibration_warning(p: Problem) -> str | None:
-    """A crane whose mass, outreach or rope changed while I₃, C₁ and M₀ keep the paper's
-    calibrated values (I₃ includes the paper's boom, M₀ was calibrated on its steady 0.07
-    rad/s): the keys to recalibrate, in one sentence; None when nothing needs it."""
-    values = {"crane.m": p.crane.m, "crane.z": p.crane.z, "initial.u0": p.initial.u0}
-    changed = [k for k, v in values.items() if not math.isclose(v, PAPER_GEOMETRY[k], rel_tol=1e-9)]  # noqa: E501
+    """A crane of another outreach while I₃ and M₀ keep the paper's calibrated values (I₃ is
+    the column with the paper's 40 m boom, M₀ was fitted on that crane's steady 0.07 rad/s):
+    the keys to recalibrate, in one sentence; None when nothing needs it. The load and the
+    rope length are operating variables: neither changes I₃, C₁ or M₀ as the model has
+    them."""
+    if math.isclose(p.crane.z, PAPER_GEOMETRY["crane.z"], rel_tol=1e-9):
+        return None
     kept = [
         f"crane.{k}"
-        for k, v in PAPER_CALIBRATION.items()
-        if math.isclose(getattr(p.crane, k), v, rel_tol=1e-9)
+        for k in ("I3", "M0")
+        if math.isclose(getattr(p.crane, k), PAPER_CALIBRATION[k], rel_tol=1e-9)
     ]
-    if not changed or not kept:
+    if not kept:
         return None
     return (
-        f"{', '.join(changed)} differ from the paper's crane but {', '.join(kept)} keep its "
-        "calibration (I3 with the paper's boom, C1 its transmission, M0 fitted to its steady "
-        f"0.07 rad/s): recalibrate {', '.join(kept)} for this crane"
+        f"crane.z = {p.crane.z:g} m differs from the paper's {PAPER_GEOMETRY['crane.z']:g} m "
+        f"outreach, but {' and '.join(kept)} {'keeps' if len(kept) == 1 else 'keep'} the "
+        "paper's calibration (I3 is its column with its boom, M0 was fitted to its steady "
+        f"0.07 rad/s): recalibrate {' and '.join(kept)} for this crane"
     )
 
 
-def _check_steady_possible(p: Problem) -> None:
-    """Necessary conditions for steady slewing with steady lowering (no model needed)."""
+def _check_drives_can_move(p: Problem) -> None:
+    """Each motor's largest torque, ``i η M_cr`` at its axis, must exceed the load it moves:
+    the slewing resistance ``M0`` (else the column never turns) and the load's static drum
+    torque ``m g r/n`` (else the hoist cannot hold the load, which runs away). No model
+    needed; a crane failing either has no motion to simulate or optimise."""
     c, slew, hoist = p.crane, p.motors.slew, p.motors.hoist
     if c.M0 >= slew.torque_limit_axis:
         raise ProblemError(
             "crane.M0",
-            f"is {c.M0:g} N m; initial.state 'steady' needs the slewing motor to overcome it, "
-            f"but it delivers at most i eta M_cr = {slew.torque_limit_axis:.4g} N m at the "
-            "column axis: no steady slewing exists",
+            f"is {c.M0:g} N m; the slewing motor cannot overcome this resistance: it delivers "
+            f"at most i eta M_cr = {slew.torque_limit_axis / 1e3:.4g} kN·m at the column axis "
+            "(motors.slew.M_cr, .i, .eta), so the column never turns",
         )
     hold = c.m * c.g * c.r / c.n
     if hold >= hoist.torque_limit_axis:
         raise ProblemError(
             "crane.m",
-            f"is {c.m:g} kg; its static drum torque m g r/n = {hold:.4g} N m exceeds the hoist "
-            f"motor's largest torque i eta M_cr = {hoist.torque_limit_axis:.4g} N m: the load "
-            "runs away, no steady lowering exists for initial.state 'steady'",
+            f"is {c.m:g} kg; its static drum torque m g r/n = {hold / 1e3:.4g} kN·m exceeds the "
+            "hoist motor's breakdown torque at the drum, i eta M_cr = "
+            f"{hoist.torque_limit_axis / 1e3:.4g} kN·m (motors.hoist.M_cr, .i, .eta): the hoist "
+            "cannot hold the load, it runs away",
         )
 
 

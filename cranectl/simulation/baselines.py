@@ -43,14 +43,30 @@ def _s_curve(d: Design) -> np.ndarray:
     return np.vstack([slew, d.linear[1]])
 
 
+def _shaper(name: str, w: float, z: float) -> tuple[shapers.Shaper, str]:
+    """The shaper ``name`` on the mode ``(ω, ζ)`` and a note on its formulation ('' as
+    documented); EI falls back to its fixed-time formulation where the free-time one has no
+    solution (a heavily damped mode)."""
+    if name != "ei":
+        return shapers.SHAPERS[name](w, z), ""
+    try:
+        return shapers.ei(w, z, EI_TOLERANCE), ""
+    except RuntimeError:
+        note = (
+            f"EI has no free-time design on this mode (ζ = {z:.2f}); designed with its impulses "
+            f"at 0, T_d/2, T_d instead (V = {EI_TOLERANCE:g} at the design frequency, a maximum)"
+        )
+        return shapers.ei_fixed_times(w, z, EI_TOLERANCE), note
+
+
 def _shaped(name: str):
-    def build(d: Design) -> np.ndarray | None:
-        w, z = d.mode.frequency, d.mode.damping_ratio
-        shaper = shapers.ei(w, z, EI_TOLERANCE) if name == "ei" else shapers.SHAPERS[name](w, z)
+    def build(d: Design) -> np.ndarray | tuple[np.ndarray, str] | None:
+        shaper, note = _shaper(name, d.mode.frequency, d.mode.damping_ratio)
         if shaper.duration >= d.T:
             return None
         ramp = linear_ramp(d.setup.problem, d.setup.f0, d.grid, d.T - shaper.duration)[0]
-        return np.vstack([shapers.shape(shaper, d.grid, ramp), d.linear[1]])
+        refs = np.vstack([shapers.shape(shaper, d.grid, ramp), d.linear[1]])
+        return (refs, note) if note else refs
 
     build.__doc__ = f"{name.upper()}-shaped linear ramp on the identified sway mode."
     return build
@@ -140,9 +156,10 @@ def baseline_strategies(
     ``mode`` is the sway mode of the drive as the model has it, ``twin_mode`` that of the V/f
     drive with slip compensation (:func:`design_mode`; None: ``mode``): each shaper is
     designed on the mode of the drive it runs on. A strategy its builder cannot make here (a
-    shaper longer than ``T``; a twin on a speed-controlled slewing drive, which has no slip to
-    compensate) is returned with ``program=None`` and the reason, so callers show it as left
-    out instead of losing it.
+    shaper longer than ``T``; a shaper with no design on this mode; a twin on a
+    speed-controlled slewing drive, which has no slip to compensate) is returned with
+    ``program=None`` and the reason, so callers show it as left out instead of losing it; one
+    built under another formulation carries a ``note``.
     """
     linear = linear_ramp(setup.problem, setup.f0, grid, T)
     design = Design(setup, grid, T, linear, mode)
@@ -161,11 +178,16 @@ def baseline_strategies(
             reason = "slip compensation is a V/f converter's; the slewing drive runs a speed loop"
             out[key] = Strategy(key, name, None, twin, reason)
             continue
-        refs = s.build(twin_design if twin else design)
+        try:
+            refs = s.build(twin_design if twin else design)
+        except (RuntimeError, ValueError) as exc:  # no design for this crane: say why, go on
+            out[key] = Strategy(key, name, None, twin, f"cannot be designed here: {exc}")
+            continue
         if refs is None:
             reason = f"its shaper is longer than the {T:.4g} s manoeuvre"
             out[key] = Strategy(key, name, None, twin, reason)
             continue
+        refs, note = refs if isinstance(refs, tuple) else (refs, "")
         refs = _rescaled(refs, f_sc) if twin else refs
-        out[key] = Strategy(key, name, SupplyProgram.from_samples(grid, refs), twin)
+        out[key] = Strategy(key, name, SupplyProgram.from_samples(grid, refs), twin, note=note)
     return out

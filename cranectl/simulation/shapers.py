@@ -159,6 +159,60 @@ def ei(omega: float, zeta: float = 0.0, vtol: float = 0.05) -> Shaper:
     return Shaper("ei", np.array([0.0, t2, t3]) / omega, np.array([a1, 1 - a1 - a3, a3]))
 
 
+def ei_fixed_times(omega: float, zeta: float = 0.0, vtol: float = 0.05) -> Shaper:
+    """EI shaper with its impulses at the damped half-periods, ``t = [0, T_d/2, T_d]``.
+
+    The formulation of Singhose, Seering & Singer's first EI shapers (the times fixed, as for
+    ZVD): the two amplitudes ``A_1, A_3`` (``A_2 = 1 − A_1 − A_3``) solve
+
+        V(ω) = vtol,   ∂V/∂ω(ω) = 0,
+
+    so ``V ≤ vtol`` about the design frequency, without the two exact zeros of :func:`ei`. It
+    exists where :func:`ei` does not: on a heavily damped mode (ζ ≳ 0.53 at vtol = 0.05) the
+    free-time solution degenerates (``A_3 → 0``, ``t_2 → t_3``). For ``ζ = 0`` both are the
+    same shaper, ``A = [1+V, 2(1−V), 1+V]/4``.
+
+    Raises
+    ------
+    ValueError
+        Unless ``0 < vtol < 1``.
+    RuntimeError
+        If Newton's method fails or an amplitude comes out negative.
+    """
+    T_d, _ = _damped(omega, zeta)
+    if not 0 < vtol < 1:
+        raise ValueError(f"need 0 < vtol < 1, got {vtol}")
+    root = math.sqrt(1 - zeta**2)
+    k = (zeta + 1j * root) * np.array([0.0, math.pi, 2 * math.pi]) / root
+    k = k - k[-1].real  # units ω = 1: z(r) = Σ A_i e^{r k_i}, |z(r)| = V(r ω)
+
+    def amplitudes(pair):
+        a1, a3 = pair
+        return np.array([a1, 1 - a1 - a3, a3])
+
+    def equations(pair):
+        amps = amplitudes(pair)
+        z1, dz1 = np.sum(amps * np.exp(k)), np.sum(amps * k * np.exp(k))
+        return np.array([abs(z1) - vtol, np.real(np.conj(z1) * dz1)])
+
+    x = np.array([(1 + vtol) / 4, (1 + vtol) / 4])
+    with np.errstate(all="ignore"):
+        for _ in range(50):
+            f = equations(x)
+            if np.max(np.abs(f)) < 1e-13:
+                break
+            h = 1e-7 * np.eye(2)
+            jac = np.array([(equations(x + d) - equations(x - d)) / 2e-7 for d in h]).T
+            try:
+                x = x - np.linalg.solve(jac, f)
+            except np.linalg.LinAlgError:
+                break
+    amps = amplitudes(x)
+    if not np.max(np.abs(equations(x))) < 1e-10 or np.any(amps <= 0):
+        raise RuntimeError(f"EI shaper at fixed times (zeta={zeta:.3g}, vtol={vtol}): no solution")
+    return Shaper("ei", np.array([0.0, T_d / 2, T_d]), amps)
+
+
 SHAPERS = {"zv": zv, "zvd": zvd, "ei": ei}
 """Shaper constructors by name: ``SHAPERS[name](omega, zeta)``."""
 

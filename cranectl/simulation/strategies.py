@@ -63,8 +63,10 @@ class Design:
 
 
 #: A builder returns both converter references on the grid, (2, K+1) [Hz], or None with
-#: nothing to build (e.g. a shaper longer than the manoeuvre).
-Builder = Callable[[Design], "np.ndarray | None"]
+#: nothing to build (e.g. a shaper longer than the manoeuvre), or ``(references, note)`` when
+#: it designed them otherwise than documented (the note says how); it raises ``RuntimeError``
+#: or ``ValueError`` when no design exists for this crane (the message says why).
+Builder = Callable[[Design], "np.ndarray | tuple[np.ndarray, str] | None"]
 
 
 @dataclass(frozen=True)
@@ -95,13 +97,15 @@ class StrategySpec:
 
 @dataclass(frozen=True)
 class Strategy:
-    """A baseline's commands (``program`` None: not applicable here, ``reason`` says why)."""
+    """A baseline's commands (``program`` None: not applicable here, ``reason`` says why;
+    ``note``: how it was designed where that differs from the documented design)."""
 
     key: str
     label: str
     program: SupplyProgram | None
     slip_compensation: bool
     reason: str = ""
+    note: str = ""
 
 
 _REGISTRY: dict[str, StrategySpec] = {}

@@ -87,6 +87,9 @@ class Comparison:
     designs
         Drive configuration (``vf``, ``vf+slip_compensation``, ``speed``) -> the sway mode
         the shapers running on it are designed for, and the keys that use it.
+    notes
+        Baselines designed otherwise than documented (e.g. EI at fixed times on a heavily
+        damped mode) -> how.
     """
 
     trajectories: dict[str, Trajectory]
@@ -97,6 +100,7 @@ class Comparison:
     left_out: dict[str, str]
     commandability: dict[str, dict]
     designs: dict[str, tuple[SwayMode, tuple[str, ...]]] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
         for key in self.metrics:
@@ -135,20 +139,23 @@ class Comparison:
 
 def run_baselines(
     setup: Setup, grid: np.ndarray, T: float
-) -> tuple[dict[str, Trajectory], dict[str, dict], dict, dict[str, str]]:
+) -> tuple[dict[str, Trajectory], dict[str, dict], dict, dict[str, str], dict[str, str]]:
     """Simulate every baseline of a manoeuvre of length ``T`` on ``grid`` (one simulator
     with and one without slip compensation); returns trajectories, metrics, the designs
     (drive configuration -> the sway mode its shapers were designed for and their keys,
-    :attr:`Comparison.designs`) and the baselines left out (key -> reason)."""
+    :attr:`Comparison.designs`), the baselines left out (key -> reason) and the notes on
+    baselines designed otherwise than documented (key -> how)."""
     plain = simulator_for(setup, grid, slip_compensation=False)
     compensated = simulator_for(setup, grid, slip_compensation=True)
     modes = {False: design_mode(setup, grid, T)}
     if setup.problem.motors.slew.control == "vf":  # the twins' own mode
         modes[True] = design_mode(setup, grid, T, compensated=True)
-    trajectories, metrics, left_out = {}, {}, {}
+    trajectories, metrics, left_out, notes = {}, {}, {}, {}
     users: dict[bool, list[str]] = {sc: [] for sc in modes}
     built = baseline_strategies(setup, grid, T, modes[False], modes.get(True))
     for key, strategy in built.items():
+        if strategy.note:
+            notes[key] = strategy.note
         if strategy.program is None:
             left_out[key] = strategy.reason
             continue
@@ -160,7 +167,7 @@ def run_baselines(
         end = None if key == "dol" else T  # direct-on-line: its settle time is its end
         metrics[key] = compute_metrics(tr, hold_start=T, manoeuvre_end=end)
     designs = {drive_configuration(setup, sc): (m, tuple(users[sc])) for sc, m in modes.items()}
-    return trajectories, metrics, designs, left_out
+    return trajectories, metrics, designs, left_out, notes
 
 
 def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> Comparison:
@@ -188,7 +195,8 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
     setup = bind(problem)  # once: the optimiser, the baselines and the robust OCP share it
     result = Optimizer(setup, verbose=verbose, compile=compile).solve()
     T = result.final_time  # the solved manoeuvre time (problem.optimal.final_time: its bound)
-    trajectories, metrics, designs, left_out = run_baselines(setup, result.trajectory.t, T)
+    run = run_baselines(setup, result.trajectory.t, T)
+    trajectories, metrics, designs, left_out, notes = run
     mode = designs[drive_configuration(setup, False)][0]
     trajectories["optimal"], metrics["optimal"] = result.trajectory, result.metrics
     if problem.optimal.robust is not None:
@@ -198,4 +206,4 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
         trajectories["robust_optimal"] = robust.trajectory
         metrics["robust_optimal"] = robust.metrics
     checks = {k: commandability(tr, problem) for k, tr in trajectories.items()}
-    return Comparison(trajectories, metrics, T, result, mode, left_out, checks, designs)
+    return Comparison(trajectories, metrics, T, result, mode, left_out, checks, designs, notes)

@@ -44,6 +44,7 @@ def comparison_json(problem: Problem, comp: Comparison) -> dict:
         "design_rope_length_m": comp.design_rope_length,
         "shaper_design": vd.shaper_design(comp, problem),
         "left_out": dict(comp.left_out),
+        "design_notes": dict(comp.notes),
         "metrics": comp.table(),
         "commandability": {k: comp.commandability[k] for k in comp.strategies},
         "best_baseline": comp.best_baseline,

@@ -129,6 +129,8 @@ def setup_lines(problem: Problem, comp: Comparison) -> list[str]:
         "coupling included); “+ slip comp.”: the converter's slip compensation on, the "
         "references rescaled so the crane ends at the same speed as the others; "
         + _commandable_words(comp),
+        *[f"**{LABELS[k]}**: {note}." for k, note in comp.notes.items()],
+        *[f"**Left out, {LABELS[k]}**: {why}." for k, why in comp.left_out.items()],
     ]
 
 

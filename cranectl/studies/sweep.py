@@ -26,6 +26,7 @@ from ..optimal import hold_duration, optimize
 from ..problem import Problem, bind, load_problem
 from .compare import LABELS, run_baselines
 from .engine import EngineOptions, ProblemSource, TaskFailure, fingerprint, run_tasks
+from .report_content import engineering
 
 #: Metrics kept per point and strategy.
 POINT_METRICS = (
@@ -105,6 +106,7 @@ def run_sweep(
     # Points are reusable for the same problem whatever final time it was run with.
     key = fingerprint(problem.replace(optimal=dataclasses.replace(problem.optimal, final_time=0.0)))
     points_dir = Path(out_dir) / "points"
+    _refuse_other_problem(points_dir, key)
     done: dict[float, dict] = {}
     todo = []
     for T in times:
@@ -134,6 +136,25 @@ def run_sweep(
     return [done[float(T)] for T in sorted(done)]
 
 
+def _refuse_other_problem(points_dir: Path, key: str) -> None:
+    """Refuse an output folder whose ``points/`` hold another problem's sweep: its points
+    would be overwritten one by one while its ``sweep.json`` stayed the old one."""
+    other = []
+    for path in sorted(Path(points_dir).glob("T_*.json")):
+        try:
+            found = json.loads(path.read_text()).get("problem")
+        except (OSError, json.JSONDecodeError, AttributeError):
+            continue  # unreadable: recomputed like a missing point
+        if found is not None and found != key:
+            other.append(path.name)
+    if other:
+        raise ProblemError(
+            "--out",
+            f"{Path(points_dir).parent} holds a sweep of another problem ({len(other)} points "
+            f"in points/, e.g. {other[0]}): choose another --out, or remove that folder",
+        )
+
+
 def _reusable(path: Path, key: str) -> dict | None:
     """The point on disk if it is this problem's and was computed (its task did not crash)."""
     try:
@@ -160,12 +181,21 @@ def interrupted_note(points_dir: Path) -> str:
     )
 
 
-def no_solution_message(times: str) -> str:
-    """The error of a sweep in which no optimal point was solved (exit code 4)."""
+def no_solution_message(times: str, points: list[dict] | None = None) -> str:
+    """The error of a sweep in which no optimal point was solved (exit code 4): infeasible
+    at every final time, or how many failed otherwise (their messages are in sweep.json)."""
+    states = [optimal_state(p) for p in points or []]
+    failed = states.count("failed")
+    if not failed:
+        return (
+            f"the optimal start-up is infeasible at every final time of {times} (sweep.md and "
+            "sweep.json say so per point); try longer times: cranectl optimize with --set "
+            "optimal.free_final_time=true finds the shortest"
+        )
     return (
-        f"the optimal start-up is infeasible at every final time of {times} (sweep.md and "
-        "sweep.json say so per point); try longer times: cranectl optimize with --set "
-        "optimal.free_final_time=true finds the shortest"
+        f"no optimal start-up was solved at the final times {times}: {failed} of "
+        f"{len(states)} failed, {states.count('infeasible')} infeasible (sweep.json gives "
+        "each point's message)"
     )
 
 
@@ -240,10 +270,11 @@ def dominance(front: dict[str, list[dict]], window=(15.0, 40.0)) -> dict:
 
 
 def sweep_markdown(points: list[dict]) -> str:
-    """Table of the sweep: per final time, both strategies' peak torque and residual sway."""
+    """Table of the sweep: per final time, both strategies' peak torque [kN·m] and residual
+    sway [mrad] (the report's units)."""
     lines = [
-        "| T [s] | optimal: peak M_el1 [kN·m] | optimal: residual sway [rad] "
-        "| ramp: peak M_el1 [kN·m] | ramp: residual sway [rad] |",
+        "| T [s] | optimal: peak M_el1 [kN·m] | optimal: residual sway [mrad] "
+        "| ramp: peak M_el1 [kN·m] | ramp: residual sway [mrad] |",
         "|---:|---:|---:|---:|---:|",
     ]
     for point in points:
@@ -253,7 +284,7 @@ def sweep_markdown(points: list[dict]) -> str:
             if succeeded(e):
                 cells += [
                     f"{e['peak_elastic_torque_slew_Nm'] / 1e3:.1f}",
-                    f"{e['residual_sway_rad']:.2e}",
+                    engineering(e["residual_sway_rad"] * 1e3),
                 ]
             else:
                 cells += [optimal_state(point) if strategy == "optimal" else "failed", "—"]

@@ -153,7 +153,8 @@ def recommendation(comp: Comparison) -> str:
     if calm[best] is None:
         text += ", a load that is not calm within the run"
     elif calm["optimal"] is not None:
-        text += f", calm {engineering(calm[best] - calm['optimal'])} s later"
+        gap = calm[best] - calm["optimal"]
+        text += f", calm {engineering(abs(gap))} s {'later' if gap > 0 else 'sooner'}"
     return text + (
         f", with a peak slewing elastic torque of {engineering(torque[best] * _KILO)} kN·m "
         f"against {engineering(torque['optimal'] * _KILO)}."
