@@ -49,9 +49,24 @@ class IntegrationError(CraneError):
 
 
 class OCPError(CraneError):
-    """The optimal control problem is infeasible or IPOPT did not converge."""
+    """The optimal control problem is infeasible or IPOPT did not converge.
+
+    ``status``: the solver's own outcome where one ran (e.g. IPOPT's
+    ``Infeasible_Problem_Detected``, ``Maximum_Iterations_Exceeded``); ``shown_infeasible``
+    tells a problem the solver showed infeasible from a solve that merely failed.
+    """
 
     exit_code = EXIT_OCP_FAILED
+    #: Solver outcomes that show (local) infeasibility rather than a failure to converge.
+    INFEASIBLE_STATUSES = frozenset({"Infeasible_Problem_Detected"})
+
+    def __init__(self, message: str, status: str = ""):
+        self.status = status
+        super().__init__(message)
+
+    @property
+    def shown_infeasible(self) -> bool:
+        return self.status in self.INFEASIBLE_STATUSES
 
 
 class ToleranceError(CraneError):

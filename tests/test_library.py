@@ -6,6 +6,7 @@ The OCP runs on a coarse grid (20 intervals, start-up only) over two load masses
 library takes seconds; the braking manoeuvre is exercised by the slow test.
 """
 
+import dataclasses
 import json
 import os
 import signal
@@ -229,7 +230,7 @@ def test_breakpoint_export_round_trips_through_the_simulator(reference, tmp_path
     done = cli("library-export", reference, "--at", "m=2500", "--out", tmp_path, "--quiet")
     assert done.returncode == 0, done.stderr
     text = (tmp_path / "breakpoints_startup.csv").read_text()
-    assert "time [s],f1 [Hz],f2 [Hz]" in text.splitlines()
+    assert "t [s],f1 [Hz],f2 [Hz]" in text.splitlines()  # commands.csv's header
     t, f = read_breakpoint_table(text)
     lib = Library.open(reference)
     problem = lib.problem("startup", m=2500)
@@ -291,7 +292,10 @@ def test_cli_library_check_reports_off_grid_samples(reference, tmp_path):
     assert s["simulated"] == 3 and s["uncovered"] == 0
     assert 2000 < report["points"][0]["point"]["m"] < 2500
     assert s["residual_sway_rad"]["off_grid"]["max"] > 0
-    assert "| startup | residual_sway_rad | off_grid |" in (tmp_path / "check.md").read_text()
+    assert (
+        "| startup | residual sway in the hold [mrad] | off_grid |"
+        in (tmp_path / "check.md").read_text()
+    )
 
 
 def test_killed_worker_loses_no_point(reference, tmp_path):
@@ -393,3 +397,45 @@ def test_start_up_and_braking_over_a_2x2_grid(tmp_path):
     titles = [ax.get_title() for ax in fig.axes if ax.get_title()]
     assert len(titles) == 4 and titles[0].startswith("startup, T = 20 s")
     assert all(s["within_target"] == s["simulated"] for s in report["summary"].values())
+
+
+def _crippled_screen(monkeypatch):
+    """A screen that stops after 3 IPOPT iterations: a solver failure, not infeasibility;
+    no optimiser is reused from another test (the worker cache is bypassed)."""
+    from cranectl.studies.library import point
+
+    real = point.screen_problem
+
+    def screen(problem):
+        short = real(problem)
+        ipopt = {**short.optimal.ipopt, "max_iter": 3}
+        return short.replace(optimal=dataclasses.replace(short.optimal, ipopt=ipopt))
+
+    monkeypatch.setattr(point, "screen_problem", screen)
+    monkeypatch.setattr(point, "worker_cached", lambda kind, key, build, size=4: build())
+    return point
+
+
+def test_a_screen_that_fails_without_showing_infeasibility_does_not_stop_the_point(monkeypatch):
+    """The screen's iteration limit proves nothing: the long solve runs and solves the point
+    (the 2.2 t, 18 m crane the screen once called infeasible)."""
+    from cranectl.problem import load_problem
+    from cranectl.studies.engine import ProblemSource
+
+    point = _crippled_screen(monkeypatch)
+    source = ProblemSource.from_problem(load_problem(PAPER, COARSE))
+    out = point.solve_point(source, ("crane.m=2200", "initial.u0=18"))
+    assert out["status"] == "solved", out["reason"]
+    assert out["path"].startswith("screen failed (Maximum_Iterations_Exceeded), collocation")
+    assert np.isnan(out["shortest_time_s"])
+
+
+def test_a_point_no_solve_converges_on_is_failed_with_the_solvers_message(monkeypatch):
+    from cranectl.problem import load_problem
+    from cranectl.studies.engine import ProblemSource
+
+    point = _crippled_screen(monkeypatch)
+    source = ProblemSource.from_problem(load_problem(PAPER, [*COARSE, "optimal.ipopt.max_iter=3"]))
+    out = point.solve_point(source, ("crane.m=2200",))
+    assert out["status"] == "failed" and "Maximum_Iterations_Exceeded" in out["reason"]
+    assert out["path"].endswith(": failed")

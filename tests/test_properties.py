@@ -328,3 +328,82 @@ def test_random_overrides_only_raise_problem_error(key, value):
 )
 def test_known_pyyaml_traps(text):
     _only_problem_errors(lambda: parse_problem(text))
+
+
+# ---------------------------------------------------------------------------------------
+# Every verb answers or refuses on a plausible crane: check and compare's baseline design
+
+
+@st.composite
+def plausible_cranes(draw):
+    """Overrides of an engineer's own crane on the paper's drives: load, rope, outreach and
+    (or not) a tip height; some are refused (a load beyond the hoist's breakdown torque, a
+    rope reaching the ground), which is an answer too."""
+    m = draw(log_uniform(300.0, 40000.0))
+    u0 = draw(st.floats(2.0, 80.0))
+    z = draw(st.floats(8.0, 60.0))
+    out = [f"crane.m={m!r}", f"initial.u0={u0!r}", f"crane.z={z!r}"]
+    if draw(st.booleans()):
+        out.append(f"crane.tip_height={u0 + draw(st.floats(0.5, 60.0))!r}")
+    return out
+
+
+def _check(overrides: list[str]) -> tuple[int, str]:
+    import contextlib
+    import io
+
+    from cranectl import cli
+
+    args = ["check", str(PAPER), *[a for o in overrides for a in ("--set", o)]]
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(args)
+    return code, out.getvalue() + err.getvalue()
+
+
+def _baseline_design(overrides: list[str]) -> None:
+    """compare's baselines for the crane: the design mode from the linear ramp's run and
+    every registered baseline built or left out with its reason."""
+    from cranectl.errors import CraneError
+    from cranectl.optimal import hold_duration
+    from cranectl.problem import bind
+    from cranectl.simulation.baselines import baseline_strategies, design_mode
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            problem = load_problem(PAPER, overrides)
+        except ProblemError:
+            return  # refused: an answer
+    T = problem.optimal.final_time
+    grid = np.arange(0.0, T + hold_duration(problem) + 1e-9, problem.simulation.dt)
+    setup = bind(problem)
+    try:
+        mode = design_mode(setup, grid, T)
+    except CraneError:
+        return  # a documented failure of the ramp's run (exit 3)
+    built = baseline_strategies(setup, grid, T, mode)
+    assert all((s.program is None) == bool(s.reason) for s in built.values())
+    assert built["ramp"].program is not None
+
+
+def _assert_answers(overrides: list[str]) -> None:
+    code, text = _check(overrides)
+    assert code in (0, 2), (code, overrides, text[-500:])  # valid, or refused: never 70
+    assert "nan" not in text and "Traceback" not in text, (overrides, text[-500:])
+    if code == 2:
+        assert len([ln for ln in text.splitlines() if ln.startswith("error: ")]) == 1
+    _baseline_design(overrides)
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(overrides=plausible_cranes())
+def test_check_and_the_baseline_design_answer_on_a_plausible_crane(overrides):
+    _assert_answers(overrides)
+
+
+@pytest.mark.slow
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(overrides=plausible_cranes())
+def test_check_and_the_baseline_design_answer_on_many_plausible_cranes(overrides):
+    _assert_answers(overrides)

@@ -73,7 +73,11 @@ def test_verdict_names_the_winner_the_margin_and_the_cost(comp):
     best = min(ok, key=lambda k: sway[k])
     assert comp.best_baseline == best != "dol"  # direct-on-line is not commandable
     assert "optimal start-up is the one that ends calm" in text
-    assert f"{sway[best] / sway['optimal']:.0f}× less" in text and LABELS[best] in text
+    if sway["optimal"] < vd.SWAY_RESOLUTION:  # no ratio against a sway at the tolerance
+        assert "× less" not in text and "(effectively none: below 0.0100 mrad)" in text
+    else:
+        assert f"{sway[best] / sway['optimal']:.0f}× less" in text
+    assert LABELS[best] in text
     assert "not a command a converter can give: direct-on-line" in text  # named, not the bar
     torque = m["peak_elastic_torque_slew_Nm"]
     assert rc.engineering(torque["optimal"] / 1e3) in text
@@ -145,7 +149,7 @@ def test_hoist_panels_are_not_flattened_by_the_direct_on_line_spike(comp):
     ramp = comp.trajectories["ramp"]["M2"] / 1e3
     dol_peak = np.max(np.abs(comp.trajectories["dol"]["M2"])) / 1e3
     assert hi - lo < 0.2 * dol_peak and lo <= ramp.min() and ramp.max() <= hi
-    assert any("direct-on-line: off scale" in t.get_text() for t in m2.texts)
+    assert "direct-on-line: off scale" in m2.get_title(loc="right")  # above, not under the legend
 
 
 def test_html_is_one_self_contained_file_with_a_responsive_layout(files):
@@ -160,6 +164,10 @@ def test_html_is_one_self_contained_file_with_a_responsive_layout(files):
     assert "<td class='best'>" in page
     assert "right:0" not in page  # no sticky column covering the ones scrolled under it
     assert "overflow-wrap:anywhere" not in page and ".<wbr>" in page  # keys break at dots
+    assert "overflow-wrap:break-word" not in page  # no word broken mid-word ("overloa d")
+    assert "\\|" not in page  # the reference's Markdown escapes stay in Markdown
+    head = re.search(r"<table class='results'><tr>(.*?)</tr>", page).group(1)
+    assert re.findall(r"<th[^>]*>([^<]*)</th>", head)[2] == "optimal"  # first after the unit
 
 
 def _chromium() -> str | None:
@@ -190,11 +198,16 @@ def test_html_renders_in_a_real_browser_without_broken_images(files, tmp_path, w
     check = (
         "<script>addEventListener('load',()=>{const b=[...document.images].filter("
         "i=>!i.complete||i.naturalWidth===0).length;const o=document.documentElement."
-        "scrollWidth>innerWidth+1;document.title='broken='+b+' overflow='+o})</script>"
+        "scrollWidth>innerWidth+1;const c=document.querySelector('.results').parentNode."
+        "getBoundingClientRect();const v=[...document.querySelectorAll('.results .opt')]."
+        "every(e=>{const r=e.getBoundingClientRect();return r.left>=c.left-1&&"
+        "r.right<=Math.min(c.right,innerWidth)+1});"
+        "document.title='broken='+b+' overflow='+o+' optimal='+v})</script>"
     )
     probe.write_text(page.read_text().replace("</body>", check + "</body>"))
     dom = subprocess.run(
         [*flags, f"--window-size={width},1600", "--virtual-time-budget=10000", "--dump-dom",
          probe.as_uri()], capture_output=True, text=True, timeout=180,
     )  # fmt: skip
-    assert "<title>broken=0 overflow=false</title>" in dom.stdout, dom.stdout[:300]
+    # ... and whether every cell of the optimal column lies inside the table's visible box.
+    assert "<title>broken=0 overflow=false optimal=true</title>" in dom.stdout, dom.stdout[:300]

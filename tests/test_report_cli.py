@@ -191,3 +191,17 @@ def test_a_sweep_into_another_problems_sweep_is_refused(tmp_path, capsys):
     assert code == EXIT_BAD_INPUT
     assert line.startswith("error: --out: ") and "holds a sweep of another problem" in line
     assert theirs.read_bytes() == before and [p.name for p in points.iterdir()] == [theirs.name]
+
+
+def test_a_long_solve_that_prints_nothing_still_shows_that_it_works():
+    """The heartbeat's lines while a block runs; none with --quiet."""
+    import time
+
+    from cranectl.cli.console import heartbeat
+
+    shown, hidden = io.StringIO(), io.StringIO()
+    with heartbeat(False, "solving", every=0.05, stream=shown):
+        time.sleep(0.5)
+    with heartbeat(True, "solving", every=0.05, stream=hidden):
+        time.sleep(0.2)
+    assert shown.getvalue().startswith("  ... solving: 0s so far\n") and not hidden.getvalue()

@@ -490,3 +490,23 @@ def test_valid_files_check_ok():
         assert res.returncode == EXIT_OK, (name, res.stderr)
         assert "Traceback" not in res.stderr
         assert f"valid ({name})" in res.stdout
+
+
+MPC = PAPER.parent / "mpc_startup.yaml"
+
+
+def test_an_mpc_horizon_shorter_than_one_sample_is_refused():
+    res = run_cli("check", MPC, "--set", "mpc.horizon=0.1")
+    assert res.returncode == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith("error: mpc.horizon: is 0.1 s") and "mpc.sample_time = 0.2 s" in line
+
+
+@pytest.mark.parametrize(("key", "value"), [("degree", "3"), ("max_iter", "80")])
+def test_a_setting_the_rti_does_not_read_is_warned_naming_key_and_solver(key, value):
+    res = run_cli("check", MPC, "--set", "mpc.solver=rti", "--set", f"mpc.{key}={value}")
+    assert res.returncode == EXIT_OK, res.stderr
+    (line,) = [ln for ln in res.stderr.splitlines() if ln.startswith("warning: ")]
+    assert f"mpc.{key} = {value} is not used by mpc.solver 'rti'" in line
+    res = run_cli("check", MPC, "--set", "mpc.solver=ipopt", "--set", f"mpc.{key}={value}")
+    assert res.returncode == EXIT_OK and "warning" not in res.stderr, res.stderr

@@ -170,8 +170,9 @@ def _keep_others_legible(ax, ys: dict[str, np.ndarray], ylabel: str) -> None:
     margin = 0.15 * (hi - lo or abs(hi) or 1.0)
     ax.set_ylim(lo - margin, hi + margin)
     unit = ylabel[ylabel.rfind("[") + 1 : ylabel.rfind("]")] if "[" in ylabel else ""
-    ax.text(0.99, 0.96, f"{top}: off scale, peak {peaks[top]:.3g} {unit}", ha="right",
-            va="top", transform=ax.transAxes, fontsize="x-small", color="0.3")  # fmt: skip
+    # Above the frame, right (the panel's title is left): never under the legend.
+    note = f"{top}: off scale, peak {peaks[top]:.3g} {unit}"
+    ax.set_title(note, loc="right", fontsize="x-small", color="0.3")
 
 
 def _build_one(

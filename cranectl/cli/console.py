@@ -12,8 +12,10 @@ run), and writes one line per update when ``stderr`` is not a terminal (a log fi
 from __future__ import annotations
 
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import TextIO
 
 
@@ -90,3 +92,35 @@ def bar_callback(
         bar[0].update(failed=failed(entry), reused=bool(entry.get("reused")), note=note(entry))
 
     return show
+
+
+#: Seconds between two "still working" lines of :func:`heartbeat`.
+HEARTBEAT = 15.0
+
+
+@contextmanager
+def heartbeat(
+    quiet: bool, what: str, every: float = HEARTBEAT, stream: TextIO | None = None
+) -> Iterator[None]:
+    """While the block runs, a line ``  ... what: 45s so far`` every ``every`` seconds on
+    ``stderr`` (none with ``quiet``): a solve that prints nothing of its own (the SQP, an
+    IPOPT run without ``--progress``) still shows that it works. CasADi releases the GIL
+    in its solvers, so the thread runs during them."""
+    if quiet:
+        yield
+        return
+    stop, start = threading.Event(), time.perf_counter()
+
+    def beat() -> None:
+        while not stop.wait(every):
+            out = stream or sys.stderr
+            out.write(f"  ... {what}: {_duration(time.perf_counter() - start)} so far\n")
+            out.flush()
+
+    thread = threading.Thread(target=beat, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .. import errors
 from ..io import INTERRUPTS
-from .console import bar_callback
+from .console import bar_callback, heartbeat
 from .console import say as _say
 from .outputs import Outputs
 
@@ -56,13 +56,14 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     out = Outputs(args.out)
     warm = WarmStart.load(args.warm_start) if args.warm_start else None
     _say(args, f"{problem.name}: building the optimal control problem ...")
-    if problem.optimal is not None and problem.optimal.free_final_time and warm is None:
-        from ..optimal.minimum_time import minimum_time  # time first, the rest second
+    with heartbeat(args.quiet or args.progress, "solving"):
+        if problem.optimal is not None and problem.optimal.free_final_time and warm is None:
+            from ..optimal.minimum_time import minimum_time  # time first, the rest second
 
-        result, optimizer = minimum_time(problem, verbose=args.progress, compile=args.compile)
-    else:
-        optimizer = Optimizer(problem, verbose=args.progress, compile=args.compile)
-        result = with_hint(problem, lambda: optimizer.solve(warm_start=warm), _say_to(args))
+            result, optimizer = minimum_time(problem, verbose=args.progress, compile=args.compile)
+        else:
+            optimizer = Optimizer(problem, verbose=args.progress, compile=args.compile)
+            result = with_hint(problem, lambda: optimizer.solve(warm_start=warm), _say_to(args))
     out.text("commands.csv", commands_csv(result, problem))
     out.text("controls.csv", controls_csv(result, dt=args.dt))
     out.text("trajectory.csv", result.trajectory.csv_text(dt=args.dt))
@@ -92,9 +93,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem, args.set)
     out = Outputs(args.out)
     _say(args, f"{problem.name}: solving the optimal control problem ...")
-    comp = with_hint(problem, lambda: compare(problem, args.progress, args.compile), _say_to(args))
-    for name, data in comparison_outputs(problem, comp).items():
-        out.bytes(name, data)
+    with heartbeat(args.quiet or args.progress, "solving and simulating"):
+        run = lambda: compare(problem, args.progress, args.compile)  # noqa: E731
+        comp = with_hint(problem, run, _say_to(args))
+    with heartbeat(args.quiet or args.progress, "figures, animation and report"):
+        for name, data in comparison_outputs(problem, comp).items():
+            out.bytes(name, data)
     written = out.commit()
     _say(args, console_table(comp))
     _say(args, f"wrote {len(written)} files to {args.out} (report.md, report.html)")

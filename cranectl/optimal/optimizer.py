@@ -143,7 +143,7 @@ class Optimizer:
         guess = None if warm_start else numbers.guess
         sol = self.transcription.solve(p=numbers.parameters, guess=guess, warm_start=warm_start)
         if not sol.success:
-            raise OCPError(_failure_message(cocp, sol))
+            raise OCPError(_failure_message(cocp, sol), status=str(sol.status))
         result = resimulated(
             setup, cocp, sol, self.build_time_s,
             solver=self.transcription.backend.name,

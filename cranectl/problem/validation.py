@@ -7,6 +7,7 @@ import warnings
 
 from ..errors import ProblemError
 from .messages import describe
+from .mpc_schema import Mpc
 from .schema import Motor, Motors, Optimal, Problem
 
 
@@ -37,6 +38,37 @@ def check_physics(p: Problem) -> None:
     _check_drives_can_move(p)
     if p.optimal is not None:
         _check_optimal(p, p.optimal)
+    if p.mpc is not None:
+        _check_mpc(p.mpc)
+
+
+#: Keys of ``mpc:`` the real-time iteration does not read (one Gauss–Newton QP per sample
+#: on multiple shooting: no collocation degree, no IPOPT).
+RTI_UNUSED = ("degree", "max_iter")
+
+
+def _check_mpc(mpc: Mpc) -> None:
+    """The closed loop's timing, and settings its solver would silently ignore."""
+    if mpc.sample_time >= mpc.t_end:
+        raise ProblemError(
+            "mpc.sample_time",
+            f"is {mpc.sample_time:g} s; must be below the run's mpc.t_end = {mpc.t_end:g} s",
+        )
+    if mpc.horizon is not None and mpc.horizon < mpc.sample_time:
+        raise ProblemError(
+            "mpc.horizon",
+            f"is {mpc.horizon:g} s; must cover at least one sample, mpc.sample_time = "
+            f"{mpc.sample_time:g} s",
+        )
+    if mpc.solver == "rti":
+        defaults = Mpc()
+        unused = [k for k in RTI_UNUSED if getattr(mpc, k) != getattr(defaults, k)]
+        for key in unused:
+            warnings.warn(
+                f"mpc.{key} = {getattr(mpc, key):g} is not used by mpc.solver 'rti' (one "
+                "Gauss-Newton QP per sample on multiple shooting); it applies to 'ipopt'",
+                stacklevel=5,
+            )
 
 
 def _check_motor(motors: Motors, name: str) -> None:

@@ -90,6 +90,8 @@ class Comparison:
     notes
         Baselines designed otherwise than documented (e.g. EI at fixed times on a heavily
         damped mode) -> how.
+    kind
+        The manoeuvre, ``optimal.kind``: ``startup`` or ``braking`` (the report's words).
     """
 
     trajectories: dict[str, Trajectory]
@@ -101,6 +103,7 @@ class Comparison:
     commandability: dict[str, dict]
     designs: dict[str, tuple[SwayMode, tuple[str, ...]]] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
+    kind: str = "startup"
 
     def __post_init__(self):
         for key in self.metrics:
@@ -115,6 +118,11 @@ class Comparison:
     def strategies(self) -> tuple[str, ...]:
         """The keys that ran, in report order."""
         return tuple(k for k in registry.strategy_keys() if k in self.metrics)
+
+    @property
+    def manoeuvre(self) -> str:
+        """The manoeuvre in the report's words: ``start-up``, ``braking``."""
+        return {"startup": "start-up"}.get(self.kind, self.kind)
 
     @property
     def baselines(self) -> tuple[str, ...]:
@@ -206,4 +214,7 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
         trajectories["robust_optimal"] = robust.trajectory
         metrics["robust_optimal"] = robust.metrics
     checks = {k: commandability(tr, problem) for k, tr in trajectories.items()}
-    return Comparison(trajectories, metrics, T, result, mode, left_out, checks, designs, notes)
+    kind = problem.optimal.kind
+    return Comparison(
+        trajectories, metrics, T, result, mode, left_out, checks, designs, notes, kind
+    )

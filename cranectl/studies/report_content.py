@@ -81,12 +81,13 @@ class Cell(NamedTuple):
 
 def table(comp: Comparison) -> list[tuple[Row, list[Cell]]]:
     """Rows of the results table: cells in engineering units, the best per row marked
-    (ties at the printed precision all marked; none where every strategy prints equal)."""
+    only where one strategy is best (none where two or more tie within :data:`TIE`)."""
     out = []
     metrics = comp.table()
     for row in ROWS:
         values = [metrics[row.metric][s] for s in comp.strategies]
-        texts = [engineering(None if v is None else v * row.scale) for v in values]
+        texts = [engineering(_zeroed(v, values) * row.scale) if v is not None else "—"
+                 for v in values]  # fmt: skip
         best = _best(values, texts, row.lower_is_better)
         out.append((row, [Cell(text, k in best) for k, text in enumerate(texts)]))
     return out
@@ -96,22 +97,33 @@ def table(comp: Comparison) -> list[tuple[Row, list[Cell]]]:
 TIE = 5e-3
 
 
+#: A value below this fraction of its row's largest magnitude prints as 0 (rounding noise:
+#: the braking's steady elastic torque, 3e-18 kN·m).
+NOISE = 1e-6
+
+
+def _zeroed(value: float, values: list[float | None]) -> float:
+    scale = max(abs(v) for v in values if v is not None)
+    return 0.0 if abs(value) < NOISE * scale else value
+
+
 def _best(values: list[float | None], texts: list[str], lower: bool | None) -> set[int]:
     known = [k for k, v in enumerate(values) if v is not None]
     if lower is None or len(known) < 2:
         return set()
+    if min(values[k] for k in known) < 0 < max(values[k] for k in known):
+        return set()  # signs differ (energy fed back on braking): "lower" is not "better"
     pick = min if lower else max
     top = values[pick(known, key=lambda k: values[k])]
     best = {k for k in known if abs(values[k] - top) <= TIE * abs(top)}
-    return set() if len(best) == len(known) else best
+    return best if len(best) == 1 else set()
 
 
 def setup_lines(problem: Problem, comp: Comparison) -> list[str]:
     """The run's set-up in a few lines: manoeuvre, hold, crane, shaper design."""
     c, s, h = problem.crane, problem.motors.slew, problem.motors.hoist
     hold = float(comp.trajectories["optimal"].t[-1] - comp.final_time)
-    kind = problem.optimal.kind if problem.optimal else "startup"
-    word = {"startup": "start-up", "braking": "braking"}.get(kind, kind)
+    word = comp.manoeuvre
     rated = (s.i * s.eta * s.M_n / 1e3, h.i * h.eta * h.M_n / 1e3)
     recalibrate = calibration_warning(problem)
     warning = [f"**Calibration warning**: {recalibrate}."] if recalibrate else []
@@ -132,6 +144,28 @@ def setup_lines(problem: Problem, comp: Comparison) -> list[str]:
         *[f"**{LABELS[k]}**: {note}." for k, note in comp.notes.items()],
         *[f"**Left out, {LABELS[k]}**: {why}." for k, why in comp.left_out.items()],
     ]
+
+
+def footer(problem: Problem) -> str:
+    """The report's last line: the problem and the drives as they were simulated (every
+    strategy but direct-on-line runs on the converters; the file's own description may
+    speak of the paper's direct-on-line start)."""
+    drives = []
+    for name, word in (("slew", "slewing"), ("hoist", "hoist")):
+        m = getattr(problem.motors, name)
+        feed = (
+            "a speed-controlled converter"
+            if getattr(m, "control", "") == "speed"
+            else ("a V/f converter")
+        )
+        sc = f", slip compensation K = {m.slip_compensation:g}" if m.slip_compensation else ""
+        drives.append(
+            f"{word}: induction motor (Kloss, {m.M_n / 1e3:.3g} kN·m rated) on {feed}{sc}"
+        )
+    return (
+        f"problem {problem.name}; drives: {'; '.join(drives)}; direct-on-line is the motors "
+        "switched onto the mains, shown as the paper's baseline"
+    )
 
 
 def _commandable_words(comp: Comparison) -> str:

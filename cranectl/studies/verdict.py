@@ -5,7 +5,8 @@ least residual sway among the baselines whose re-simulation stays on the motors'
 branch with references in the converter's range); a baseline that is not commandable
 (direct-on-line: the motor starts at slip 1, far beyond the critical slip) is shown and named
 for what it is. The trade-offs (peak sway, torques, energy) are stated where the optimal
-start-up loses them.
+manoeuvre loses them, in the manoeuvre's own words (start-up, braking); a ratio or percentage
+only against a reference that is not near zero, signs as words (sooner, later, lower).
 """
 
 from __future__ import annotations
@@ -20,8 +21,31 @@ _KILO = 1e-3
 _MILLI = 1e3
 
 
-def _pct(new: float, old: float) -> str:
-    return f"{100 * (new - old) / abs(old):+.0f} %".replace("-", "−")
+#: A reference within this fraction of its row's largest magnitude is near zero: no ratio
+#: or percentage against it (the braking's slewing energy, a residual sway at the solver's
+#: tolerance), the two values instead.
+NEAR_ZERO = 0.05
+#: Residual sway below this is nothing an instrument resolves [rad]: no "N× less" against it.
+SWAY_RESOLUTION = 1e-5
+
+
+def _pct(new: float, old: float, scale: float | None = None) -> str:
+    """``12 % lower``/``higher`` than ``old``; the values' difference in words when ``old``
+    is near zero against ``scale`` (the row's largest magnitude)."""
+    scale = abs(old) if scale is None else scale
+    if abs(old) <= NEAR_ZERO * scale or old == 0 or new * old < 0:
+        return ""  # against ~0, or across a change of sign: the two values say it
+    change = 100 * (new - old) / abs(old)
+    if abs(change) < 0.5:
+        return "about the same"
+    return f"{abs(change):.0f} % {'higher' if change > 0 else 'lower'}"
+
+
+def _against(change: str, who: str) -> str:
+    """`` (12 % lower than X)``, `` (about the same as X)``, or nothing (no ``change``)."""
+    if not change:
+        return ""
+    return f" ({change} {'as' if change == 'about the same' else 'than'} {who})"
 
 
 def _mrad(value: float | None) -> str:
@@ -82,18 +106,23 @@ def _headline(comp: Comparison, best: str | None) -> str:
     sway = comp.table()["residual_sway_rad"]
     if best is None:
         return (
-            f"**No baseline is commandable**; the optimal start-up leaves "
+            f"**No baseline is commandable**; the optimal {comp.manoeuvre} leaves "
             f"{_mrad(sway['optimal'])} of residual sway in the hold."
         )
     if sway["optimal"] < sway[best]:
+        if sway["optimal"] < SWAY_RESOLUTION:  # a ratio against ~0 says nothing
+            less = f" (effectively none: below {_mrad(SWAY_RESOLUTION)}), against"
+        else:
+            less = f", {sway[best] / sway['optimal']:.0f}× less than"
         return (
-            f"**The optimal start-up is the one that ends calm**: residual sway "
-            f"{_mrad(sway['optimal'])} in the hold, {sway[best] / sway['optimal']:.0f}× less "
-            f"than the best commandable baseline ({LABELS[best]}, {_mrad(sway[best])})."
+            f"**The optimal {comp.manoeuvre} is the one that ends calm**: residual sway "
+            f"{_mrad(sway['optimal'])} in the hold{less} the best commandable baseline "
+            f"({LABELS[best]}, {_mrad(sway[best])})."
         )
     return (
-        f"**A commandable baseline leaves less residual sway than the optimal start-up**: "
-        f"{LABELS[best]} {_mrad(sway[best])} against {_mrad(sway['optimal'])}."
+        f"**A commandable baseline leaves less residual sway than the optimal "
+        f"{comp.manoeuvre}**: {LABELS[best]} {_mrad(sway[best])} against "
+        f"{_mrad(sway['optimal'])}."
     )
 
 
@@ -113,10 +142,10 @@ def _trade_offs(comp: Comparison, best: str, good: list[str]) -> list[str]:
     out.append(text + ".")
     low = min(good, key=lambda k: torque[k])
     text = (
-        f"Peak slewing elastic torque {engineering(torque['optimal'] * _KILO)} kN·m "
-        f"({_pct(torque['optimal'], torque[best])} against {LABELS[best]}), peak drive torque "
-        f"{engineering(drive['optimal'] * _KILO)} kN·m "
-        f"({_pct(drive['optimal'], drive[best])})"
+        f"Peak slewing elastic torque {engineering(torque['optimal'] * _KILO)} kN·m"
+        f"{_against(_pct(torque['optimal'], torque[best]), LABELS[best])}, peak drive torque "
+        f"{engineering(drive['optimal'] * _KILO)} kN·m"
+        f"{_against(_pct(drive['optimal'], drive[best]), LABELS[best])}"
     )
     if torque[low] < torque["optimal"]:
         text += (
@@ -125,9 +154,13 @@ def _trade_offs(comp: Comparison, best: str, good: list[str]) -> list[str]:
         )
     out.append(text + ".")
     if "ramp" in m["energy_slew_J"]:
+        scale = max(abs(v) for v in energy.values() if v is not None)
+        change = _pct(energy["optimal"], energy["ramp"], scale)
+        ramp = f"the linear ramp's {engineering(energy['ramp'] * _KILO)} kJ"
         out.append(
-            f"Slewing energy over the run: {engineering(energy['optimal'] * _KILO)} kJ, "
-            f"{_pct(energy['optimal'], energy['ramp'])} against the linear ramp."
+            f"Slewing energy over the run: {engineering(energy['optimal'] * _KILO)} kJ"
+            + (_against(change, ramp) if change else f", against {ramp}")
+            + "."
         )
     return out
 

@@ -18,6 +18,7 @@ import numpy as np
 from ...analysis.metrics import compute_metrics
 from ...errors import CraneError, OCPError
 from ..engine import EngineOptions, ProblemSource, TaskFailure, run_tasks
+from ..report_content import ROWS
 from .read import Library, simulate_commands
 from .store import SOLVED
 
@@ -121,16 +122,20 @@ def check_markdown(report: dict) -> str:
     """Per manoeuvre and metric: min / median / p90 / max off and on the grid."""
     lines = [
         f"{report['samples']} random cranes (seed {report['seed']}); residual-sway target "
-        f"{report['target_residual_sway_rad']:g} rad",
+        f"{report['target_residual_sway_rad'] * 1e3:g} mrad",
         "",
         "| manoeuvre | metric | where | min | median | p90 | max |",
         "|---|---|---|---:|---:|---:|---:|",
     ]
+    rows = {r.metric: r for r in ROWS}  # the comparison report's units (mrad, kN·m)
     for man, s in report["summary"].items():
         for m in CHECK_METRICS:
             for where, q in s[m].items():
-                cells = ["—" if v is None else f"{v:.3g}" for v in q.values()]
-                lines.append(f"| {man} | {m} | {where} | " + " | ".join(cells) + " |")
+                ratio = where == "off_over_interpolated_on_grid"
+                scale, unit = (1.0, "–") if ratio else (rows[m].scale, rows[m].unit)
+                cells = ["—" if v is None else f"{v * scale:.3g}" for v in q.values()]
+                name = f"{rows[m].label} [{unit}]"
+                lines.append(f"| {man} | {name} | {where} | " + " | ".join(cells) + " |")
         lines.append(
             f"| {man} | within target | {s['within_target']}/{s['simulated']} simulated "
             f"({s['uncovered']} uncovered, {s['failed']} failed) | | | | |"

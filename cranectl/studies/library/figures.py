@@ -83,13 +83,13 @@ def _interpolation_error(fig, ax, report: dict, manoeuvre, names, library: Libra
     rows = [r for r in report["points"] if r["manoeuvre"] == manoeuvre]
     done = [r for r in rows if r.get("status") == "simulated"]
     if done:
-        sway = np.array([max(r["residual_sway_rad"], 1e-7) for r in done])
+        sway = np.array([max(r["residual_sway_rad"], 1e-7) for r in done]) * 1e3  # mrad
         px = [r["point"][names[0]] for r in done]
         py = [r["point"][names[1]] for r in done]
-        target = report["target_residual_sway_rad"]
+        target = report["target_residual_sway_rad"] * 1e3
         norm = LogNorm(vmin=min(sway.min(), target / 10), vmax=max(sway.max(), target * 2))
         dots = ax.scatter(px, py, c=sway, norm=norm, cmap="plasma", edgecolor="k", zorder=3)
-        bar = fig.colorbar(dots, ax=ax, label="off-grid residual sway [rad]")
+        bar = fig.colorbar(dots, ax=ax, label="off-grid residual sway [mrad]")
         bar.ax.axhline(target, color="red", linewidth=2)
     missed = [r for r in rows if r.get("status") == "uncovered"]
     if missed:

@@ -9,8 +9,10 @@ coarse grid of :data:`SCREEN_INTERVALS` intervals. Its optimum is the shortest f
 manoeuvre time of the point, up to the coarse grid's error, which the store keeps
 (``shortest_time_s``). Then
 
-* ``T_min > (1 + SCREEN_MARGIN) T`` (or no free-time manoeuvre up to ``3 T``): the point is
-  infeasible, with that reason, and no long solve is run;
+* ``T_min > (1 + SCREEN_MARGIN) T`` (or the solver shows no free-time manoeuvre up to
+  ``3 T``): the point is infeasible, with that reason, and no long solve is run;
+* a screen that fails without showing infeasibility (iteration limit, restoration failure),
+  from a neighbour's start and then cold, proves nothing: the long solve runs;
 * otherwise the long solve (the file's OCP), warm-started from a solved neighbour's
   optimum when the client passes one, with at most :data:`MAX_ITERATIONS` IPOPT
   iterations unless the file sets ``optimal.ipopt.max_iter``: a point the screen let
@@ -79,20 +81,23 @@ def long_problem(problem: Problem) -> Problem:
 
 def shortest_time(
     source: ProblemSource, problem: Problem, start: WarmStart | None = None
-) -> tuple[float | None, WarmStart | None]:
-    """The screened shortest manoeuvre time [s] of ``problem`` (``None`` if the free-time
-    problem has no solution up to ``3 T``) and its optimum, to start a neighbour's screen."""
+) -> tuple[float | None, WarmStart | None, str]:
+    """The screened shortest manoeuvre time [s] of ``problem``, its optimum (to start a
+    neighbour's screen) and ``""``; ``(None, None, "")`` when the solver showed the
+    free-time problem infeasible up to ``3 T``; ``(None, None, status)`` when it failed
+    without showing that (e.g. ``Maximum_Iterations_Exceeded``), from cold as well."""
     screen = worker_cached(
         "screen", source.key,
         lambda: Optimizer(screen_problem(source.load()), verbose=False, threads=1),
     )  # fmt: skip
     try:
         result = screen.solve(screen_problem(problem), warm_start=start)
-    except OCPError:
+    except OCPError as exc:
         if start is not None:  # a neighbour's optimum is a start, not a proof: from cold
             return shortest_time(source, problem)
-        return None, None
-    return float(result.final_time), WarmStart.from_result(result.solution, screen.transcription)
+        return None, None, "" if exc.shown_infeasible else (exc.status or "failed")
+    start = WarmStart.from_result(result.solution, screen.transcription)
+    return float(result.final_time), start, ""
 
 
 def solve_point(
@@ -104,25 +109,43 @@ def solve_point(
     WarmStart | None, "long": WarmStart | None}``; each solve starts from its own.
     Returns the point's outcome for :func:`~.store.write_point`, and its optima as
     ``warm_start`` for its neighbours (not stored).
+
+    "infeasible" only where it was shown: the screen's shortest time beyond ``T``, or a
+    solver that reported the problem infeasible. A screen that fails otherwise (from a
+    neighbour's start, then cold) does not stop the point: the long solve runs, retried
+    cold if a warm one fails, and a point no solve converged on is "failed" with the
+    solver's message.
     """
     start = time.perf_counter()
     warm = warm or {}
     out: dict = {"reason": "", "shortest_time_s": np.nan, "warm_start": {}}
+    screen_note = ""
     try:
         problem = source.load(overrides)
         T = float(problem.optimal.final_time)
-        T_min, screened = shortest_time(source, problem, warm.get("screen"))
+        T_min, screened, failure = shortest_time(source, problem, warm.get("screen"))
         out["warm_start"] = {"from": None, "screen": screened, "long": None}
         out["shortest_time_s"] = np.nan if T_min is None else T_min
-        if T_min is None or T_min > (1.0 + SCREEN_MARGIN) * T:
+        if failure:
+            screen_note = f"screen failed ({failure}), "
+        elif T_min is None or T_min > (1.0 + SCREEN_MARGIN) * T:
             found = "none up to 3 T" if T_min is None else f"{T_min:.2f} s"
             reason = f"shortest feasible time {found} > T = {T:g} s (free-time screen)"
             return {**out, "status": INFEASIBLE, "reason": reason, "path": "screen",
                     "solve_time_s": time.perf_counter() - start}  # fmt: skip
-        out.update(_long_solve(source, problem, warm))
+        try:
+            out.update(_long_solve(source, problem, warm))
+        except OCPError as exc:
+            if exc.shown_infeasible or not warm.get("long"):
+                raise
+            out.update(_long_solve(source, problem, {}))  # a neighbour's start failed: cold
+            out["path"] += f" (warm from {warm['from']} failed: {exc.status})"
+        out["path"] = screen_note + out["path"]
         out["warm_start"]["long"] = out.pop("long_start")
     except OCPError as exc:
-        out.update(status=INFEASIBLE, reason=str(exc), path=_path(problem, warm) + ": failed")
+        status = INFEASIBLE if exc.shown_infeasible else FAILED
+        path = screen_note + _path(problem, warm) + ": " + status
+        out.update(status=status, reason=str(exc), path=path)
     except CraneError as exc:
         out.update(status=FAILED, reason=f"{type(exc).__name__}: {exc}", path="")
     out["solve_time_s"] = time.perf_counter() - start

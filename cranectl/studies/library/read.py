@@ -8,7 +8,8 @@ weight is the point itself, weight 1.0: the stored command exactly. Corners of w
 are not read, so an infeasible neighbour matters only inside its cells.
 
 A drive's breakpoint table (:func:`breakpoint_table`) is the command at the knots:
-``time [s], f1 [Hz], f2 [Hz]``, linear between rows, the last row held.
+``t [s], f1 [Hz], f2 [Hz]`` (``commands.csv``'s header and precision), linear between rows,
+the last row held.
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ from ..engine import ProblemSource
 from .store import SOLVED, load
 
 #: The breakpoint table's column header, with units.
-HEADER = "time [s],f1 [Hz],f2 [Hz]"
+HEADER = "t [s],f1 [Hz],f2 [Hz]"
+#: The header the breakpoint tables of 0.2 had (still read).
+OLD_HEADER = "time [s],f1 [Hz],f2 [Hz]"
 
 
 @dataclass(frozen=True)
@@ -211,14 +214,15 @@ def simulate_commands(problem: Problem, t: np.ndarray, f: np.ndarray) -> Traject
 
 
 def breakpoint_table(commands: Commands) -> str:
-    """``time [s],f1 [Hz],f2 [Hz]`` at the knots, with ``#`` comment lines saying what it is."""
+    """``t [s],f1 [Hz],f2 [Hz]`` at the knots (µs and µHz, as ``commands.csv``), with ``#``
+    comment lines saying what it is."""
     where = ", ".join(f"{commands.keys.get(n, n)} = {v:g}" for n, v in commands.point.items())
     kind = "grid point" if commands.on_grid else "interpolated between grid points"
     buf = io.StringIO()
     buf.write(f"# cranectl drive breakpoint table: {commands.manoeuvre}, {where} ({kind})\n")
     buf.write("# f1 slewing, f2 hoisting converter reference; linear between rows, last row held\n")
-    data = np.column_stack([commands.t, commands.f.T])
-    np.savetxt(buf, data, delimiter=",", header=HEADER, comments="", fmt="%.17g")
+    data = np.round(np.column_stack([commands.t, commands.f.T]), 6) + 0.0  # no "-0.000000"
+    np.savetxt(buf, data, delimiter=",", header=HEADER, comments="", fmt="%.6f")
     return buf.getvalue()
 
 
@@ -228,11 +232,15 @@ def read_breakpoint_table(text: str) -> tuple[np.ndarray, np.ndarray]:
     Raises
     ------
     ProblemError
-        If the header is not ``time [s],f1 [Hz],f2 [Hz]`` or the times do not increase.
+        If the header is not ``t [s],f1 [Hz],f2 [Hz]`` (or 0.2's ``time [s],...``) or the
+        times do not increase.
     """
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
-    if not lines or [c.strip() for c in lines[0].split(",")] != HEADER.split(","):
-        raise ProblemError("breakpoints", "expected the header 'time [s],f1 [Hz],f2 [Hz]'")
+    if not lines or [c.strip() for c in lines[0].split(",")] not in (
+        HEADER.split(","),
+        OLD_HEADER.split(","),
+    ):
+        raise ProblemError("breakpoints", f"expected the header '{HEADER}'")
     try:
         data = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2)
     except ValueError as exc:
