@@ -119,7 +119,7 @@ def with_hint(problem: Problem, solve: Callable[[], R], say: Callable[[str], Non
         if problem.optimal is None or problem.optimal.free_final_time or INTERRUPTS.requested:
             raise
         say("the optimal control problem failed; looking for the shortest feasible time ...")
-        raise OCPError(f"{exc}.{infeasible_hint(problem)}") from None
+        raise OCPError(f"{exc}.{infeasible_hint(problem)}", status=exc.status) from None
 
 
 def infeasible_hint(problem: Problem) -> str:
