@@ -17,7 +17,18 @@ build, solve, re-simulation, files) gives the reference wall time.
 Reported: wall time (cluster start to the last point written), speed-up against the mean
 1-worker time, the ratio to the mean ``optimize`` time (target < 15), statuses and paths
 per manoeuvre, the median worker time per point, and ``uptime``'s load before each run.
-Progress on stderr, the Markdown table on stdout.
+Then, against the first build: the points whose status differs and the largest difference
+of re-simulated residual sway between points solved in both (targets: none, <= 1e-4 rad);
+``library-check --samples K`` on the first build (``--check-samples``, default 6; exit
+code 0 and the worst off-grid residual); and with ``--border`` the 3 x 3 border grid
+(``crane.m=1000:4000:3 initial.u0=10:35:3``) built with 1 and with 2 workers, compared the
+same way. Before anything is timed, the fast path's compiled Functions are loaded (or
+compiled, once per machine and statement: that time is printed apart, untimed).
+Progress on stderr, the Markdown tables on stdout.
+
+The issue's whole check in one run::
+
+    python -m benchmarks.library --jobs 1 2 2 1 --border
 """
 
 from __future__ import annotations
@@ -99,12 +110,29 @@ def real_cluster(workers: int = 2, timeout: float = 60.0):
                     process.kill()
 
 
-def build_once(args, label: str, options: EngineOptions, out: Path) -> dict:
+def warm_cache(args) -> str:
+    """Build the fast path's optimiser of each manoeuvre once (loads the compiled Functions,
+    compiling them on a miss): what a user's first library run would pay, untimed here."""
+    from cranectl.optimal import Optimizer
+    from cranectl.studies.library.build import MODELS, manoeuvre_sources
+    from cranectl.studies.library.point import long_problem
+
+    out = []
+    for name, source in manoeuvre_sources(PAPER, [*args.set, *MODELS[args.model]]).items():
+        start = time.perf_counter()
+        opt = Optimizer(long_problem(source.load()), verbose=False, threads=1)
+        hit = getattr(opt.transcription, "compiled_from_cache", None)
+        out.append(f"{name} {time.perf_counter() - start:.1f} s (cache hit: {hit})")
+    return "; ".join(out)
+
+
+def build_once(args, label: str, options: EngineOptions, out: Path, grid=None) -> dict:
     """One library build from scratch: wall time, statuses, paths, time per point."""
     load = load_average()
     start = time.perf_counter()
     ds = run_library(
-        PAPER, args.set, parse_grid(args.grid), out, options=options, warm=not args.cold,
+        PAPER, args.set, parse_grid(grid or args.grid), out, options=options,
+        warm=not args.cold, model=args.model,
         progress=lambda e: print(f"  {label}: {e.get('manoeuvre', '')} {e.get('status')}"
                                  f" {e.get('path', '')}", file=sys.stderr),
     )  # fmt: skip
@@ -115,8 +143,40 @@ def build_once(args, label: str, options: EngineOptions, out: Path) -> dict:
     return {
         "label": label, "jobs": options.jobs or 2, "wall_s": wall, "load": load,
         "summary": summary(ds), "paths": dict(paths),
-        "median_point_s": float(np.nanmedian(per_point)),
+        "median_point_s": float(np.nanmedian(per_point)), "ds": ds, "out": out,
     }  # fmt: skip
+
+
+def differences(first, other) -> dict:
+    """Points whose status differs between two builds, and the largest |Δ residual sway|
+    over the points solved in both."""
+    a, b = first["ds"], other["ds"]
+    sa, sb = a["status"].values, b["status"].values
+    differ = [f"{idx}: {sa[idx]} / {sb[idx]}" for idx in np.ndindex(sa.shape) if sa[idx] != sb[idx]]
+    both = (sa == "solved") & (sb == "solved")
+    ra, rb = a["residual_sway_rad"].values, b["residual_sway_rad"].values
+    delta = float(np.max(np.abs(ra[both] - rb[both]), initial=0.0))
+    return {"differ": differ, "max_residual_delta": delta, "points": int(sa.size)}
+
+
+def run_check(row, samples: int) -> str:
+    """``cranectl library-check --samples K`` on a built library: its exit code and worst."""
+    folder = row["out"]
+    cmd = [sys.executable, "-m", "cranectl.cli", "library-check", str(folder), "--samples",
+           str(samples), "--quiet"]  # fmt: skip
+    code = subprocess.run(cmd, cwd=ROOT, check=False).returncode
+    try:
+        report = json.loads((Path(folder) / "check.json").read_text())
+    except (OSError, ValueError):
+        return f"exit {code}, no check.json"
+    worst = []
+    for name, part in report.get("summary", {}).items():
+        sway = part["residual_sway_rad"]["off_grid"]["max"]
+        worst.append(
+            f"{name}: {part['within_target']}/{part['simulated']} within target, "
+            f"{part['uncovered']} uncovered, worst {1e3 * (sway or float('nan')):.3f} mrad"
+        )
+    return f"exit {code} ({'passes' if code == 0 else 'FAILS'}); " + ", ".join(worst)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -127,12 +187,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scheduler", action="store_true", help="also on a real scheduler")
     parser.add_argument("--cold", action="store_true", help="no neighbour warm starts")
     parser.add_argument("--keep", type=Path, help="build the libraries here (default: temp)")
+    parser.add_argument("--model", default="control", choices=("control", "full"))
+    parser.add_argument("--check-samples", type=int, default=6, help="library-check samples")
+    parser.add_argument("--border", action="store_true", help="also the 3 x 3 border grid")
     args = parser.parse_args(argv)
     args.grid = args.grid or DEFAULT_GRID
-    rows, optimize_s = [], []
+    rows, optimize_s, border = [], [], []
     with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
         warnings.simplefilter("ignore")
         tmp = Path(args.keep or tmp)
+        args.cache = warm_cache(args)
+        print(f"fast path's compiled Functions (untimed): {args.cache}", file=sys.stderr)
         optimize_s.append(time_optimize(args.set, tmp / "optimize_before"))
         for k, jobs in enumerate(args.jobs):
             label = f"local, {jobs} worker(s)"
@@ -143,9 +208,16 @@ def main(argv: list[str] | None = None) -> None:
                 rows.append(build_once(args, "dask scheduler + 2 workers", options,
                                        tmp / "scheduler"))  # fmt: skip
         optimize_s.append(time_optimize(args.set, tmp / "optimize_after"))
+        args.check = run_check(rows[0], args.check_samples) if args.check_samples else "-"
+        if args.border:
+            for jobs in (1, 2):
+                border.append(build_once(args, f"border 3 x 3, {jobs} worker(s)",
+                                         EngineOptions(jobs=jobs), tmp / f"border_{jobs}",
+                                         grid=BORDER_GRID))  # fmt: skip
+        report(args, rows, optimize_s)
+        compare(args, rows, border)
         if not args.keep:
             shutil.rmtree(tmp, ignore_errors=True)
-    report(args, rows, optimize_s)
 
 
 def report(args, rows: list[dict], optimize_s: list[float]) -> None:
@@ -174,6 +246,30 @@ def report(args, rows: list[dict], optimize_s: list[float]) -> None:
         speed, ratio = base / r["wall_s"], r["wall_s"] / opt
         print(f"| {r['label']} | {r['load']} | {r['wall_s']:.1f} | {speed:.2f} | {ratio:.1f} "
               f"| {r['median_point_s']:.1f} | {counts} | {paths} |")  # fmt: skip
+
+
+def compare(args, rows: list[dict], border: list[dict]) -> None:
+    """The order- and worker-independence of statuses and residuals, and the check."""
+    print(f"\ncompiled Functions: {args.cache}")
+    print(f"library-check --samples {args.check_samples} on the first build: {args.check}\n")
+    print("| builds compared | points | status differs at | max |Δ residual sway| [rad] |")
+    print("|---|---:|---|---:|")
+    for group in (rows, border):
+        for other in group[1:]:
+            d = differences(group[0], other)
+            where = "; ".join(d["differ"]) or "none"
+            print(f"| {group[0]['label']} vs {other['label']} | {d['points']} | {where} "
+                  f"| {d['max_residual_delta']:.2e} |")  # fmt: skip
+    if border:
+        for r in border:
+            counts = "; ".join(
+                f"{m}: " + ", ".join(f"{n} {s}" for s, n in c.items())
+                for m, c in r["summary"]["manoeuvres"].items()
+            )
+            print(f"\n{r['label']}: {r['wall_s']:.1f} s; {counts}")
+
+
+BORDER_GRID = ["crane.m=1000:4000:3", "initial.u0=10:35:3"]
 
 
 if __name__ == "__main__":

@@ -24,10 +24,11 @@ from conftest import PAPER, ROOT
 from cranectl.analysis.metrics import compute_metrics
 from cranectl.errors import OCPError, ProblemError
 from cranectl.optimal import Optimizer
-from cranectl.studies.engine import EngineOptions
-from cranectl.studies.library.build import Frontier, parse_grid, run_library
+from cranectl.studies.engine import EngineOptions, ProblemSource
+from cranectl.studies.library.build import MODELS, Frontier, parse_grid, run_library
 from cranectl.studies.library.check import check_library
 from cranectl.studies.library.figures import envelope_figure
+from cranectl.studies.library.point import solve_point
 from cranectl.studies.library.read import Library, read_breakpoint_table, simulate_commands
 from cranectl.studies.library.store import load
 
@@ -35,9 +36,16 @@ COARSE = ["optimal.collocation.intervals=20"]
 GRID = ["crane.m=2000,2500"]
 
 
+#: The control model's SQP on CasADi's virtual machine (a test compiles nothing).
+FAST = [*COARSE, "optimal.solver_options.compile=false"]
+
+
 def build(out, options=None, progress=None, grid=GRID, braking="none"):
+    """The store's machinery on the full model's collocation (the fast path: below)."""
     options = options or EngineOptions(jobs=2)
-    return run_library(PAPER, COARSE, parse_grid(grid), out, braking, options, progress)
+    return run_library(
+        PAPER, COARSE, parse_grid(grid), out, braking, options, progress, model="full"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -198,15 +206,16 @@ def test_each_point_records_its_path_and_its_screened_shortest_time(reference):
 
 
 def test_points_on_the_control_model_are_re_simulated_on_the_full_model(tmp_path):
-    """The fast path: control-model shooting, the full model's re-simulation in the store
-    (polished where it missed the residual-sway bound, and the path says so)."""
+    """The fast path (the default model): the control model's SQP, the full model's
+    re-simulation in the store (polished where it missed the residual-sway bound, and the
+    path says so); no screen for a solved point."""
     ds = run_library(
-        PAPER, COARSE, parse_grid(["crane.m=2000"]), tmp_path, "none", EngineOptions(jobs=1),
-        model="control",
+        PAPER, FAST, parse_grid(["crane.m=2000"]), tmp_path, "none", EngineOptions(jobs=1),
     )  # fmt: skip
     point = ds.isel(m=0, manoeuvre=0)
     path = str(point["path"].values)
-    assert str(point["status"].values) == "solved" and path.startswith("control shooting, cold")
+    assert str(point["status"].values) == "solved" and path.startswith("control SQP, cold")
+    assert np.isnan(float(point["shortest_time_s"]))
     bound = Library(ds).problem("startup", m=2000).optimal.residual_sway
     assert float(point["residual_sway_rad"]) <= bound or path.endswith(
         "polished by full collocation"
@@ -218,12 +227,44 @@ def test_a_point_too_short_for_its_crane_is_screened_infeasible_without_a_long_s
     free-time screen says so; no long solve runs (no IPOPT iterations recorded)."""
     grid = parse_grid(["crane.m=2000"])
     short = [*COARSE, "optimal.final_time=10"]
-    ds = run_library(PAPER, short, grid, tmp_path, "none", EngineOptions(jobs=1))
+    ds = run_library(PAPER, short, grid, tmp_path, "none", EngineOptions(jobs=1), model="full")
     point = ds.isel(m=0, manoeuvre=0)
     assert str(point["status"].values) == "infeasible" and str(point["path"].values) == "screen"
     assert int(point["iterations"]) == -1
     assert 10.5 < float(point["shortest_time_s"]) < 30.0
     assert "shortest feasible time" in str(point["reason"].values)
+
+
+@pytest.mark.slow
+def test_the_fast_paths_status_does_not_depend_on_the_neighbour_it_started_from():
+    """One point warm from each of two neighbours and cold: solved every time, the same
+    re-simulated residual sway within 1e-4 rad (the issue's bound; measured ~1e-8)."""
+    source = ProblemSource.from_file(PAPER, [*FAST, *MODELS["control"]])
+    left = solve_point(source, ("crane.m=1500",))
+    right = solve_point(source, ("crane.m=3000",))
+    outcomes = [solve_point(source, ("crane.m=2200",))]
+    for name, near in (("m = 1500", left), ("m = 3000", right)):
+        hint = {**near["warm_start"], "from": name}
+        outcomes.append(solve_point(source, ("crane.m=2200",), hint))
+    assert [o["status"] for o in outcomes] == ["solved"] * 3
+    assert [o["path"].split(",")[1].strip() for o in outcomes] == [
+        "cold", "warm from m = 1500", "warm from m = 3000"
+    ]  # fmt: skip
+    sway = [o["metrics"]["residual_sway_rad"] for o in outcomes]
+    assert max(sway) - min(sway) < 1e-4
+
+
+def test_a_fast_point_no_sqp_solves_is_decided_by_the_cold_screen(tmp_path):
+    """T = 10 s on the fast path: the SQP fails (cold: no neighbour), the screen shows the
+    shortest time beyond T: infeasible, the path lists what was tried."""
+    short = [*FAST, "optimal.final_time=10"]
+    ds = run_library(PAPER, short, parse_grid(["crane.m=2000"]), tmp_path, "none",
+                     EngineOptions(jobs=1))  # fmt: skip
+    point = ds.isel(m=0, manoeuvre=0)
+    path = str(point["path"].values)
+    assert str(point["status"].values) == "infeasible"
+    assert path.startswith("control SQP, cold failed") and path.endswith("screen")
+    assert 10.5 < float(point["shortest_time_s"]) < 30.0
 
 
 def test_breakpoint_export_round_trips_through_the_simulator(reference, tmp_path):
@@ -367,7 +408,8 @@ def test_real_scheduler_and_worker_as_separate_processes(reference, tmp_path):
         out = tmp_path / "lib"
         done = cli(
             "library", PAPER, *sum((["--set", s] for s in COARSE), []), "--grid", GRID[0],
-            "--braking", "none", "--scheduler", address, "--out", out, timeout=300,
+            "--braking", "none", "--model", "full", "--scheduler", address, "--out", out,
+            timeout=300,
         )  # fmt: skip
         assert done.returncode == 0, done.stderr
         assert f"dask: 1 worker(s) at {address}" in done.stdout

@@ -142,9 +142,10 @@ def _add_study_verbs(sub) -> None:
         " of PROBLEM's *startup* name; 'none': start-up only)",
     )  # fmt: skip
     lib.add_argument(
-        "--model", dest="library_model", choices=("full", "control"), default="full",
-        help="the long solves' model: full (collocation; default) or control (multiple "
-        "shooting, re-simulated on the full model, polished where needed)",
+        "--model", dest="library_model", choices=("full", "control"), default="control",
+        help="the long solves' model: control (default: Gauss-Newton SQP on multiple "
+        "shooting, re-simulated on the full model, polished where needed) or full "
+        "(collocation, IPOPT)",
     )  # fmt: skip
     lib.add_argument(
         "--cold", action="store_true",

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis.metrics import compute_metrics
+from ..compiled import CompileError
 from ..problem import Setup
 from ..simulation import SupplyProgram, Trajectory, run_program, simulator_for
 from ..transcription import OCPResult
@@ -145,8 +146,14 @@ def resimulate(setup: Setup, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajectory
     grid = np.arange(n + 1) * dt
     rates = np.hstack([np.repeat(sol.u, substeps, axis=1), np.zeros((2, n_hold))])
     supply = SupplyProgram(f0=cocp.references(sol.x_grid)[:, 0].copy(), rate=rates)
-    # The optimal references are the supply frequencies: no slip compensation on top.
-    sim = simulator_for(setup, grid, slip_compensation=False)
+    # The optimal references are the supply frequencies: no slip compensation on top. The
+    # 37 output signals on the grid by compiled code (disk cache): on CasADi's VM they cost
+    # ~6x the integration (0.59 s against 0.09 s for a 42 s start-up at 2.5 ms, loaded
+    # machine; compiled 0.17 s).
+    try:
+        sim = simulator_for(setup, grid, slip_compensation=False, compile_outputs=True)
+    except CompileError:  # no C compiler: the virtual machine
+        sim = simulator_for(setup, grid, slip_compensation=False)
     tr = run_program(setup, supply, grid, setup.x0, sim)
     return tr, T
 

@@ -27,13 +27,15 @@ def simulator_for(
     method: str | None = None,
     compile: bool = False,
     slip_compensation: bool | None = None,
+    compile_outputs: bool = False,
 ) -> Simulator:
     """The problem's integrator (``simulation.method`` unless ``method``) on ``grid``.
 
     ``slip_compensation``: ``None`` uses the motors' ``slip_compensation`` gains from the
     file, ``False`` turns compensation off (commands that are supply frequencies already,
     such as the optimal references), ``True`` turns it on with the file's gain or, where
-    that is 0, full compensation (gain 1).
+    that is 0, full compensation (gain 1). ``compile_outputs``: the output signals by
+    compiled code from the disk cache (:class:`~.simulator.Simulator`).
     """
     s = setup.problem.simulation
     motors = (setup.problem.motors.slew, setup.problem.motors.hoist)
@@ -49,7 +51,7 @@ def simulator_for(
     )
     return Simulator(
         setup.model, grid, method or s.method, s.rtol, s.atol,
-        compile=compile, compensation=compensation,
+        compile=compile, compensation=compensation, compile_outputs=compile_outputs,
     )  # fmt: skip
 
 

@@ -72,18 +72,17 @@ def run_library(
     progress: Callable[[dict], None] | None = None,
     announce: Callable[[str], None] | None = None,
     warm: bool = True,
-    model: str = "full",
+    model: str = "control",
 ):
     """Compute every pending point of the library in ``out_dir``; returns the loaded dataset.
 
-    ``model``: ``full`` (full-model collocation) or ``control`` (each long solve on the
-    control model by multiple shooting, re-simulated on the full model and polished by a
+    ``model``: ``control`` (the default, the fast path: each point solved on the control
+    model by the Gauss-Newton SQP on multiple shooting, compiled once per machine and loaded
+    by every worker from the disk cache, re-simulated on the full model and polished by a
     full-model collocation solve where the re-simulated residual sway exceeds
-    ``optimal.residual_sway``), set as ``--set`` overrides, so the store's problems say it.
-    ``full`` is the default: measured side by side in one process (load ~15 on 2 cores),
-    the control model's shooting solve took 87 s cold and 100 s warm against 36 s and 24 s
-    for full collocation (CasADi's VM; compiled, the control model's derivatives need a
-    ~500 s first build).
+    ``optimal.residual_sway``; see :mod:`.point` for its statuses) or ``full`` (full-model
+    collocation by IPOPT, every point screened first), set as ``--set`` overrides, so the
+    store's problems say it.
 
     With ``warm`` a point starts from a solved grid neighbour's optimum: the grid is solved
     outward from one seed per manoeuvre (its centre), each finished point submitting its

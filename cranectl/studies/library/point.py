@@ -20,6 +20,24 @@ manoeuvre time of the point, up to the coarse grid's error, which the store keep
 
 A point's cost is thus the screen plus, if feasible, the long solve: an infeasible point
 costs no more than a feasible one. What was done is the point's ``path``.
+
+On the control model (``--model control``, the default: the fast path) the order is the
+other way round, since a solve costs less than a screen there: the long solve is the
+Gauss-Newton SQP on the control model (compiled once per machine, loaded by every worker
+from the disk cache), warm from a solved neighbour when there is one, re-simulated on the
+full model and polished where its residual exceeds the bound (:class:`~cranectl.optimal.
+Optimizer`). A point is
+
+* **solved** when an SQP converges: warm, else cold (a neighbour's start is a start, not a
+  proof), else when the screen lets it through, by the full model's collocation (cold);
+* **infeasible** only when the screen, run cold (its answer does not depend on the order
+  in which the grid is solved), shows its shortest time beyond ``(1 + SCREEN_MARGIN) T``;
+* **failed** when no solve converged and the screen did not show it infeasible; within
+  :data:`BORDER` of ``T`` the collocation is not tried.
+
+So the status of a point does not depend on which neighbour it started from, nor on the
+number of workers: a converged solve is a certificate of feasibility, and infeasibility is
+decided by the one cold screen.
 """
 
 from __future__ import annotations
@@ -47,6 +65,18 @@ SCREEN_MARGIN = 0.0
 #: IPOPT iterations of a long solve unless the file says otherwise (cold feasible points of
 #: the paper's start-up and braking took 19-96 over the 1-4 t, 10-35 m corners).
 MAX_ITERATIONS = 150
+#: The border band of the fast path: a point no SQP solved whose screened shortest time is
+#: within this fraction below ``T`` is "failed" without the full model's collocation, which
+#: there fails too, at the cost of its iteration limit (measured: the paper's braking at
+#: 1 t, 10 m, screen 14.68 s against T = 15 s: SQP 7 iterations, IPOPT on the control NLP
+#: 1000 iterations and collocation 150, none converged; 271 s of the 3 x 3 grid's 322 s).
+BORDER = 0.05
+#: SQP iterations of a control-model solve unless the file says otherwise (the paper's
+#: start-up: 7 cold, its braking 12 from the ramp guess; an infeasible point stops here).
+SQP_MAX_ITERATIONS = 40
+#: Objects a worker keeps (:func:`~..engine.worker_cached`): the screen, the control
+#: model's SQP and the full model's fallback, per manoeuvre.
+_WORKER_OBJECTS = 8
 
 
 def screen_problem(problem: Problem) -> Problem:
@@ -72,11 +102,24 @@ def screen_problem(problem: Problem) -> Problem:
 
 
 def long_problem(problem: Problem) -> Problem:
-    """``problem`` with its IPOPT iterations capped at :data:`MAX_ITERATIONS` (the file's
-    ``optimal.ipopt.max_iter`` wins)."""
+    """``problem`` with its IPOPT iterations capped at :data:`MAX_ITERATIONS` and its SQP's
+    at :data:`SQP_MAX_ITERATIONS` (the file's ``optimal.ipopt.max_iter`` and
+    ``optimal.solver_options.max_iter`` win)."""
     opt = problem.optimal
     ipopt = {"max_iter": MAX_ITERATIONS, **opt.ipopt}
-    return problem.replace(optimal=dataclasses.replace(opt, ipopt=ipopt))
+    options = dict(opt.solver_options)
+    if opt.model == "control":
+        options = {"max_iter": SQP_MAX_ITERATIONS, **options}
+    return problem.replace(optimal=dataclasses.replace(opt, ipopt=ipopt, solver_options=options))
+
+
+def full_problem(problem: Problem) -> Problem:
+    """The control-model ``problem`` on the full model by collocation, solved by IPOPT (the
+    fast path's last resort)."""
+    opt = dataclasses.replace(
+        problem.optimal, model="full", transcription="collocation", solver=None
+    )
+    return long_problem(problem.replace(optimal=opt))
 
 
 def shortest_time(
@@ -89,6 +132,7 @@ def shortest_time(
     screen = worker_cached(
         "screen", source.key,
         lambda: Optimizer(screen_problem(source.load()), verbose=False, threads=1),
+        size=_WORKER_OBJECTS,
     )  # fmt: skip
     try:
         result = screen.solve(screen_problem(problem), warm_start=start)
@@ -122,6 +166,10 @@ def solve_point(
     screen_note = ""
     try:
         problem = source.load(overrides)
+        if problem.optimal.model == "control":
+            out.update(_fast_point(source, problem, warm))
+            out["solve_time_s"] = time.perf_counter() - start
+            return out
         T = float(problem.optimal.final_time)
         T_min, screened, failure = shortest_time(source, problem, warm.get("screen"))
         out["warm_start"] = {"from": None, "screen": screened, "long": None}
@@ -152,10 +200,62 @@ def solve_point(
     return out
 
 
-def _long_solve(source: ProblemSource, problem: Problem, warm: dict) -> dict:
+def _fast_point(source: ProblemSource, problem: Problem, warm: dict) -> dict:
+    """A point on the fast path (see the module docstring): SQP warm, SQP cold, then the
+    cold screen decides between infeasible and the full model's collocation."""
+    notes = []
+    for start in ([warm] if warm.get("long") else []) + [{}]:
+        try:
+            out = _long_solve(source, problem, start)
+            out["path"] = "; ".join([*notes, out["path"]])
+            optimum = out.pop("long_start")
+            return {**out, "warm_start": {"from": None, "screen": None, "long": optimum}}
+        except OCPError as exc:
+            notes.append(f"{_path(problem, start)} failed ({_status(exc)})")
+    T = float(problem.optimal.final_time)
+    T_min, _ = shortest_time(source, problem)
+    screened = {"shortest_time_s": np.nan if T_min is None else T_min}
+    if T_min is None or T_min > (1.0 + SCREEN_MARGIN) * T:
+        found = "none up to 3 T" if T_min is None else f"{T_min:.2f} s"
+        reason = f"shortest feasible time {found} > T = {T:g} s (free-time screen)"
+        path = "; ".join([*notes, "screen"])
+        return {**screened, "status": INFEASIBLE, "reason": reason, "path": path}
+    if T_min > (1.0 - BORDER) * T:
+        reason = (
+            f"no solve converged; the screen's shortest time {T_min:.2f} s is within "
+            f"{BORDER:.0%} of T = {T:g} s (the border: feasibility not shown either way)"
+        )
+        path = "; ".join([*notes, f"screen {T_min:.2f} s (border)"])
+        return {**screened, "status": FAILED, "reason": reason, "path": path}
+    full = full_problem(problem)
+    try:
+        out = _long_solve(source, full, {}, kind="full")
+    except OCPError as exc:
+        path = "; ".join([*notes, f"screen {T_min:.2f} s, collocation failed"])
+        return {**screened, "status": FAILED, "reason": str(exc), "path": path}
+    out["path"] = "; ".join([*notes, f"screen {T_min:.2f} s", out["path"]])
+    out.pop("long_start")
+    return {**screened, **out, "warm_start": {}}
+
+
+def _status(exc: OCPError) -> str:
+    """The solver's status in an OCPError's message (``... says STATUS after ...``)."""
+    text = str(exc)
+    if " says " in text and " after " in text:
+        return text.split(" says ", 1)[1].split(" after ", 1)[0]
+    return text[:60]
+
+
+def _long_solve(
+    source: ProblemSource, problem: Problem, warm: dict, kind: str = "optimizer"
+) -> dict:
+    """The long solve of ``problem`` by the worker's optimiser of ``kind`` (``optimizer``:
+    the file's model; ``full``: :func:`full_problem`'s collocation)."""
+    base = full_problem if kind == "full" else long_problem
     optimizer = worker_cached(
-        "optimizer", source.key,
-        lambda: Optimizer(long_problem(source.load()), verbose=False, threads=1),
+        kind, source.key,
+        lambda: Optimizer(base(source.load()), verbose=False, threads=1),
+        size=_WORKER_OBJECTS,
     )  # fmt: skip
     result = optimizer.solve(long_problem(problem), warm_start=warm.get("long"))
     sol, tr = result.solution, result.trajectory
@@ -177,5 +277,5 @@ def _long_solve(source: ProblemSource, problem: Problem, warm: dict) -> dict:
 
 def _path(problem: Problem, warm: dict) -> str:
     """What the long solve was: its model and transcription, and its start."""
-    how = {"control": "control shooting"}.get(problem.optimal.model, "collocation")
+    how = {"control": "control SQP"}.get(problem.optimal.model, "collocation")
     return f"{how}, " + (f"warm from {warm['from']}" if warm.get("long") else "cold")
