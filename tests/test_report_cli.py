@@ -205,3 +205,19 @@ def test_a_long_solve_that_prints_nothing_still_shows_that_it_works():
     with heartbeat(True, "solving", every=0.05, stream=hidden):
         time.sleep(0.2)
     assert shown.getvalue().startswith("  ... solving: 0s so far\n") and not hidden.getvalue()
+
+
+@pytest.mark.parametrize(
+    ("status", "stored"),
+    [("Infeasible_Problem_Detected", "infeasible"), ("Maximum_Iterations_Exceeded", "failed")],
+)
+def test_a_sweep_point_is_infeasible_only_where_the_solver_showed_it(monkeypatch, status, stored):
+    from cranectl.errors import OCPError
+
+    def solver(problem, verbose=False):
+        raise OCPError(f"IPOPT says {status}", status=status)
+
+    monkeypatch.setattr(sweep, "optimize", solver)
+    monkeypatch.setattr(sweep, "simulate_baselines", lambda problem, T: {})
+    point = sweep.solve_point(PAPER, [], 20.0)
+    assert point["optimal"] == {"status": stored, "message": f"IPOPT says {status}"}

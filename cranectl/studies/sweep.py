@@ -73,7 +73,8 @@ def solve_point(problem: str | Path | ProblemSource, overrides: Sequence[str], T
             "solve_time_s": result.solve_time_s,
         }
     except CraneError as exc:
-        status = "infeasible" if isinstance(exc, OCPError) else "failed"
+        # "infeasible" only where the solver showed it; an iteration limit proves nothing
+        status = "infeasible" if isinstance(exc, OCPError) and exc.shown_infeasible else "failed"
         point["optimal"] = {"status": status, "message": str(exc)}
     try:
         for key, metrics in simulate_baselines(problem, float(T)).items():
