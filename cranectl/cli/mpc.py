@@ -60,7 +60,7 @@ def console_lines(data: dict) -> list[str]:
                 f"{'':>22s}step at {row['t_step_s']:g} s to {row['speed_rad_s']:.3g} rad/s: "
                 f"reached {_seconds(row['reached_s'])}, calm "
                 f"{_seconds(row.get('calm_after_reached_s'))} after, speed error "
-                f"{_percent(row.get('speed_error_fraction'))} a period after reaching"
+                f"{_percent(row.get('speed_error_fraction'))} once calm"
             )  # fmt: skip
         if "mass_estimate" in m:
             me = m["mass_estimate"]

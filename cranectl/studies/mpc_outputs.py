@@ -18,8 +18,9 @@ there is one:
 * ``operator_steps``: per joystick step of the slewing speed, when the column speed reached
   the new value (within 5 % of it, or of the largest command for a stop), when the sway
   ``√((ν_r − z φ̇²/g)² + (ν_t − ν_t,lean)²)`` stayed ≤ 1e-3 rad after that, and the largest
-  speed error from one pendulum period after reaching until the next step, as a fraction of
-  the command (of the largest command for a stop; ``None`` if the step is shorter).
+  speed error from then (else from one pendulum period after reaching) until the next step,
+  as a fraction of the command (of the largest command for a stop; ``None`` if the step
+  ends first).
 """
 
 from __future__ import annotations
@@ -109,8 +110,10 @@ def _operator_steps(problem: Problem, tr: Trajectory, reference, nu_lean: float)
             calm = last_exit_time(t[after], sway[after] <= CALM_SWAY)
             row["calm_after_reached_s"] = None if calm is None else calm - reached
             # Tracking, not the approach (at `reached` the error is the band's edge): from
-            # one pendulum period after reaching to the next step.
-            held = window & (t >= reached + problem.pendulum_period)
+            # the load's calm (else one pendulum period after reaching) to the next step.
+            settled = row["calm_after_reached_s"]
+            since = reached + (problem.pendulum_period if settled is None else settled)
+            held = window & (t >= since)
             row["speed_error_fraction"] = (
                 float(np.max(np.abs(omega[held] - v)) / (abs(v) or v_max)) if held.any() else None
             )
