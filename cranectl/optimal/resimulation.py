@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -150,12 +151,32 @@ def resimulate(setup: Setup, cocp: CraneOCP, sol: OCPResult) -> tuple[Trajectory
     # 37 output signals on the grid by compiled code (disk cache): on CasADi's VM they cost
     # ~6x the integration (0.59 s against 0.09 s for a 42 s start-up at 2.5 ms, loaded
     # machine; compiled 0.17 s).
+    sim = _simulator(setup, grid)
+    tr = run_program(setup, supply, grid, setup.x0, sim)
+    return tr, T
+
+
+#: Simulators by (model, grid, integrator settings), per process: a library worker
+#: re-simulates many cranes on the same grid (building one costs 0.3-0.6 s, about a
+#: compiled SQP solve). Small: grids differ with the hold, i.e. with the rope length.
+_SIMULATORS: OrderedDict = OrderedDict()
+
+
+def _simulator(setup: Setup, grid: np.ndarray):
+    """The re-simulation's integrator on ``grid`` (cached, see :data:`_SIMULATORS`)."""
+    s = setup.problem.simulation
+    key = (id(setup.model), grid.size, float(grid[1]), float(grid[-1]), s.method, s.rtol, s.atol)
+    if key in _SIMULATORS:
+        _SIMULATORS.move_to_end(key)
+        return _SIMULATORS[key][1]
     try:
         sim = simulator_for(setup, grid, slip_compensation=False, compile_outputs=True)
     except CompileError:  # no C compiler: the virtual machine
         sim = simulator_for(setup, grid, slip_compensation=False)
-    tr = run_program(setup, supply, grid, setup.x0, sim)
-    return tr, T
+    _SIMULATORS[key] = (setup.model, sim)  # the model kept: its id stays its own
+    while len(_SIMULATORS) > 8:
+        _SIMULATORS.popitem(last=False)
+    return sim
 
 
 def _deviation(cocp: CraneOCP, sol: OCPResult, tr: Trajectory, T: float) -> dict[str, float]:
