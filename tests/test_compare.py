@@ -116,3 +116,23 @@ def test_every_strategy_ends_at_the_optimal_speed_and_the_design_is_recorded(rep
     best = data["best_baseline"]
     assert best != "dol" and data["commandability"][best]["commandable"]
     assert data["labels"][best] in data["verdict"]
+
+
+def test_each_shaper_runs_on_its_drives_mode_and_the_slip_is_measured(report_dir):
+    """The +sc twins are designed on the compensated mode (ζ ≈ 0.19, the plain V/f mode's
+    ≈ 0.48), and the motor's slip moves every strategy's residual sway (measured, not said)."""
+    data = json.loads((report_dir / "comparison.json").read_text())
+    by_drive = data["shaper_design"]["by_drive"]
+    assert by_drive["vf"]["damping_ratio"] == pytest.approx(0.48, abs=0.02)
+    assert by_drive["vf+slip_compensation"]["damping_ratio"] == pytest.approx(0.19, abs=0.02)
+    assert set(by_drive["vf+slip_compensation"]["strategies"]) == {
+        "s_curve+sc", "zv+sc", "zvd+sc", "ei+sc"
+    }  # fmt: skip
+    sway = data["metrics"]["residual_sway_rad"]
+    assert sway["zv+sc"] <= sway["zv"]  # on its own mode the ZV twin is no worse
+    slip = data["slip_sensitivity"]["optimal"]
+    assert slip["error"] == pytest.approx([-0.2, 0.0, 0.2])
+    nominal = slip["residual_sway_rad"][1]
+    assert nominal == pytest.approx(sway["optimal"], rel=1e-12)
+    assert min(slip["residual_sway_rad"][0], slip["residual_sway_rad"][2]) > 10 * nominal
+    assert "slewing motor's slip" in data["verdict"]

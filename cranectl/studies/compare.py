@@ -26,6 +26,7 @@ from ..simulation import Trajectory, run_program, simulator_for
 from ..simulation import strategies as registry
 from ..simulation.baselines import baseline_strategies, design_mode, drive_configuration
 from ..simulation.strategies import LABELS
+from .drive_verdict import best_per_drive, slip_sensitivity
 
 __all__ = ["LABELS", "MAIN", "TABLE_METRICS", "Comparison", "compare", "run_baselines"]
 
@@ -92,6 +93,9 @@ class Comparison:
         damped mode) -> how.
     kind
         The manoeuvre, ``optimal.kind``: ``startup`` or ``braking`` (the report's words).
+    slip
+        The motor's slip as an error: key -> residual sway at rotor-resistance errors
+        (:func:`cranectl.studies.drive_verdict.slip_sensitivity`).
     """
 
     trajectories: dict[str, Trajectory]
@@ -104,6 +108,7 @@ class Comparison:
     designs: dict[str, tuple[SwayMode, tuple[str, ...]]] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
     kind: str = "startup"
+    slip: dict[str, dict] = field(default_factory=dict)
 
     def __post_init__(self):
         for key in self.metrics:
@@ -215,6 +220,10 @@ def compare(problem: Problem, verbose: bool = False, compile: bool = False) -> C
         metrics["robust_optimal"] = robust.metrics
     checks = {k: commandability(tr, problem) for k, tr in trajectories.items()}
     kind = problem.optimal.kind
+    # the optimal commands and each drive's best shaper on motors whose slip is off
+    keys = [k for k in ("optimal", "robust_optimal") if k in trajectories]
+    keys += list(best_per_drive(designs, metrics, checks).values())
+    slip = slip_sensitivity(setup, trajectories, metrics, T, keys)
     return Comparison(
-        trajectories, metrics, T, result, mode, left_out, checks, designs, notes, kind
+        trajectories, metrics, T, result, mode, left_out, checks, designs, notes, kind, slip
     )

@@ -43,6 +43,7 @@ def comparison_json(problem: Problem, comp: Comparison) -> dict:
         "hold_s": float(comp.trajectories["optimal"].t[-1] - comp.final_time),
         "design_rope_length_m": comp.design_rope_length,
         "shaper_design": vd.shaper_design(comp, problem),
+        "slip_sensitivity": comp.slip,
         "left_out": dict(comp.left_out),
         "design_notes": dict(comp.notes),
         "metrics": comp.table(),

@@ -14,7 +14,9 @@ from __future__ import annotations
 import math
 
 from ..problem import Problem
+from ..simulation.strategies import spec
 from .compare import LABELS, Comparison
+from .drive_verdict import best_per_drive
 from .report_content import engineering
 
 _KILO = 1e-3
@@ -99,7 +101,7 @@ def verdict(comp: Comparison) -> list[str]:
         out.append(text + ("" if calmed else "; no commandable baseline calms within the run."))
     if best is not None:
         out += _trade_offs(comp, best, good)
-    return out
+    return out + drive_lines(comp, comp.slip)
 
 
 def _headline(comp: Comparison, best: str | None) -> str:
@@ -188,9 +190,13 @@ def recommendation(comp: Comparison) -> str:
     elif calm["optimal"] is not None:
         gap = calm[best] - calm["optimal"]
         text += f", calm {engineering(abs(gap))} s {'later' if gap > 0 else 'sooner'}"
-    return text + (
-        f", with a peak slewing elastic torque of {engineering(torque[best] * _KILO)} kN·m "
-        f"against {engineering(torque['optimal'] * _KILO)}."
+    return (
+        text
+        + (
+            f", with a peak slewing elastic torque of {engineering(torque[best] * _KILO)} kN·m "
+            f"against {engineering(torque['optimal'] * _KILO)}."
+        )
+        + uncertain_motor_advice(comp, comp.slip)
     )
 
 
@@ -220,3 +226,76 @@ def shaper_design(comp: Comparison, problem: Problem) -> dict:
             for config, (m, keys) in comp.designs.items()
         },
     }
+
+
+def drive_lines(comp: Comparison, slip: dict) -> list[str]:
+    """Sentences: each drive's design and best shaper; the slip's effect, measured."""
+    sway = comp.table()["residual_sway_rad"]
+    out = []
+    names = {"vf": "V/f", "vf+slip_compensation": "V/f with slip compensation",
+             "speed": "a speed loop"}  # fmt: skip
+    parts = []
+    for config, best in best_per_drive(comp.designs, comp.metrics, comp.commandability).items():
+        mode = comp.designs[config][0]
+        parts.append(
+            f"on {names[config]} the shapers are designed on ω = {mode.frequency:.3g} rad/s, "
+            f"ζ = {mode.damping_ratio:.2f} and the best is {LABELS[best]} ({_mrad(sway[best])})"
+        )
+    if parts:
+        out.append("**Per drive**: " + "; ".join(parts) + ".")
+    if not slip:
+        return out
+    e = max(abs(x) for x in slip[next(iter(slip))]["error"])
+    worst = {k: max(v["residual_sway_rad"]) for k, v in slip.items()}
+    text = (
+        f"**The slewing motor's slip** (rotor resistance ±{e:.0%}, a cold against a hot motor): "
+        + "; ".join(
+            f"{LABELS[k]} {' / '.join(f'{v * 1e3:.3g}' for v in c['residual_sway_rad'])} mrad"
+            for k, c in slip.items()
+        )
+        + f" at {-e:+.0%} / 0 / {e:+.0%}"
+    )
+    shapers = [k for k in slip if spec(k).family != "optimal"]
+    beaten = [
+        (k, e_k)
+        for k in shapers
+        for e_k, v, o in zip(
+            slip[k]["error"], slip[k]["residual_sway_rad"], slip["optimal"]["residual_sway_rad"],
+            strict=True,
+        )
+        if v < o
+    ]  # fmt: skip
+    if beaten:
+        k, e_k = beaten[0]
+        text += (
+            f"; **at {e_k:+.0%} {LABELS[k]} beats the nominal optimal commands** "
+            f"({worst['optimal'] * 1e3:.3g} mrad at worst)"
+        )
+    out.append(text + ".")
+    return out
+
+
+def uncertain_motor_advice(comp: Comparison, slip: dict) -> str:
+    """Where the motor's slip is uncertain: the robust commands and their nominal cost (a
+    robust OCP is offered for start-ups only)."""
+    if "optimal" not in slip or comp.kind != "startup":
+        return ""
+    e = max(abs(x) for x in slip["optimal"]["error"])
+    worst = max(slip["optimal"]["residual_sway_rad"])
+    if "robust_optimal" not in slip:
+        return (
+            f" If the slewing motor's slip is uncertain (the nominal commands leave up to "
+            f"{_mrad(worst)} over ±{e:.0%}), solve the robust start-up with "
+            "`optimal.robust.slip` (as problems/paper_startup_robust.yaml does)."
+        )
+    m = comp.table()
+    torque = m["peak_elastic_torque_slew_Nm"]
+    robust = max(slip["robust_optimal"]["residual_sway_rad"])
+    return (
+        f" **Where the slewing motor's slip is uncertain** (±{e:.0%}), load the robust "
+        f"commands ({LABELS['robust_optimal']}): at worst {_mrad(robust)} against the nominal "
+        f"commands' {_mrad(worst)}; what they cost on the nominal crane: "
+        f"{_mrad(m['residual_sway_rad']['robust_optimal'])} of residual sway against "
+        f"{_mrad(m['residual_sway_rad']['optimal'])}, peak slewing elastic torque "
+        f"{torque['robust_optimal'] / 1e3:.3g} kN·m against {torque['optimal'] / 1e3:.3g}."
+    )
