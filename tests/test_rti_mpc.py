@@ -101,5 +101,5 @@ def test_an_end_time_that_cuts_the_gust_short_is_refused_by_key():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         problem = load_problem(ROOT / "problems" / "mpc_rti_gust.yaml", ["mpc.t_end=6"])
-    with pytest.raises(ProblemError, match=r"mpc\.t_end.*gust tangential \(ends at 10 s\)"):
+    with pytest.raises(ProblemError, match=r"mpc\.t_end.*tangential gust .*ends at 10 s"):
         run_mpc_study(problem)

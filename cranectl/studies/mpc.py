@@ -173,11 +173,15 @@ def check_events(problem: Problem) -> None:
         gust = getattr(wind, name, None) if wind else None
         if gust is not None:
             end = gust.start + gust.duration
-            events.append((f"the {name.replace('_', ' ')} (ends at {end:g} s)", end))
+            what = f"the {name.split('_')[1]} gust (plant.wind.{name}, ends at {end:g} s)"
+            events.append((what, end))
     if settings.track == "operator":
         for key in ("slew", "hoist"):
             for t in getattr(settings.operator, key):
-                events.append((f"the joystick step mpc.operator.{key}.{t}", float(t)))
+                try:
+                    events.append((f"the joystick step mpc.operator.{key}.{t}", float(t)))
+                except (TypeError, ValueError):
+                    continue  # reported by key where the steps are read
     if settings.track == "optimal":
         events.append((f"the start-up (optimal.final_time = {problem.optimal.final_time:g} s)",
                        float(problem.optimal.final_time)))  # fmt: skip
