@@ -213,8 +213,11 @@ def _fast_point(source: ProblemSource, problem: Problem, warm: dict) -> dict:
         except OCPError as exc:
             notes.append(f"{_path(problem, start)} failed ({_status(exc)})")
     T = float(problem.optimal.final_time)
-    T_min, _ = shortest_time(source, problem)
+    T_min, _, failure = shortest_time(source, problem)
     screened = {"shortest_time_s": np.nan if T_min is None else T_min}
+    if failure:  # the screen failed without showing infeasibility: the collocation decides
+        notes.append(f"screen failed ({failure})")
+        return {**screened, **_full_solve(source, problem, notes)}
     if T_min is None or T_min > (1.0 + SCREEN_MARGIN) * T:
         found = "none up to 3 T" if T_min is None else f"{T_min:.2f} s"
         reason = f"shortest feasible time {found} > T = {T:g} s (free-time screen)"
@@ -227,19 +230,27 @@ def _fast_point(source: ProblemSource, problem: Problem, warm: dict) -> dict:
         )
         path = "; ".join([*notes, f"screen {T_min:.2f} s (border)"])
         return {**screened, "status": FAILED, "reason": reason, "path": path}
-    full = full_problem(problem)
+    return {**screened, **_full_solve(source, problem, [*notes, f"screen {T_min:.2f} s"])}
+
+
+def _full_solve(source: ProblemSource, problem: Problem, notes: list[str]) -> dict:
+    """The fast path's last resort: the full model's collocation, cold; "infeasible" only
+    where IPOPT showed it, else "failed"."""
     try:
-        out = _long_solve(source, full, {}, kind="full")
+        out = _long_solve(source, full_problem(problem), {}, kind="full")
     except OCPError as exc:
-        path = "; ".join([*notes, f"screen {T_min:.2f} s, collocation failed"])
-        return {**screened, "status": FAILED, "reason": str(exc), "path": path}
-    out["path"] = "; ".join([*notes, f"screen {T_min:.2f} s", out["path"]])
+        status = INFEASIBLE if exc.shown_infeasible else FAILED
+        path = "; ".join([*notes, f"collocation {status} ({_status(exc)})"])
+        return {"status": status, "reason": str(exc), "path": path, "warm_start": {}}
+    out["path"] = "; ".join([*notes, out["path"]])
     out.pop("long_start")
-    return {**screened, **out, "warm_start": {}}
+    return {**out, "warm_start": {}}
 
 
 def _status(exc: OCPError) -> str:
-    """The solver's status in an OCPError's message (``... says STATUS after ...``)."""
+    """The solver's status (``OCPError.status``, else from its message)."""
+    if exc.status:
+        return exc.status
     text = str(exc)
     if " says " in text and " after " in text:
         return text.split(" says ", 1)[1].split(" after ", 1)[0]
