@@ -161,3 +161,55 @@ def test_energy_balance_with_the_loop(speed):
     scale = np.trapezoid(np.abs(power), grid)
     assert np.max(np.abs((E - E[0]) - work)) < 1e-4 * scale
     assert tr["P1"][-1] > 0  # the slewing loop drives the crane
+
+
+def test_a_speed_loops_commands_are_speed_references_in_rpm():
+    from cranectl.simulation.trajectory import breakpoint_csv
+
+    text = breakpoint_csv(np.array([0.0, 1.0]), np.array([[0.0, 50.0], [0.0, 50.0]]),
+                          ((50.0, 104.67), (50.0, 157.0)), (True, False))  # fmt: skip
+    head, _, last = text.strip().splitlines()
+    assert head.split(",")[3:5] == ["n1_ref [rpm]", "n2_sync [rpm]"]
+    assert float(last.split(",")[3]) == pytest.approx(104.67 * 60 / (2 * math.pi), abs=1e-4)
+
+
+@pytest.mark.slow
+def test_the_optimal_startup_on_a_speed_drive_ends_calm(speed):
+    """The crane OCP with the speed loop's states (their rates explicit beside M q̈ = rhs):
+    its commands, re-simulated on the full model with the loop, end on the steady motion."""
+    from cranectl.optimal import Optimizer
+
+    problem = speed.problem.replace(
+        optimal=dataclasses_replace(speed.problem.optimal, intervals=40)
+    )
+    result = Optimizer(problem).solve()
+    assert result.solution.success
+    assert result.metrics["residual_sway_rad"] < 1e-4
+    tr = result.trajectory
+    d = motor_parameters(problem.motors.slew)
+    assert tr["alpha_dot"][-1] == pytest.approx(d["omega_0"] / d["i"], rel=1e-4)
+    assert tr["xi1"][-1] == pytest.approx(tr["M_c1"][-1], rel=1e-3)  # the loop at rest
+
+
+def dataclasses_replace(opt, intervals):
+    import dataclasses
+
+    return dataclasses.replace(
+        opt, collocation=dataclasses.replace(opt.collocation, intervals=intervals)
+    )
+
+
+def test_the_closed_loops_plant_takes_a_speed_drive(speed):
+    """The MPC's plant advances the crane with its speed loop as the simulator does."""
+    from cranectl.simulation.plant import Plant
+
+    plant = Plant(speed.model, speed.p, 0.1, substeps=5)
+    plant.reset(speed.x0, speed.f0)
+    for _ in range(20):
+        plant.step(np.array([2.5, 2.5]))
+    grid = np.arange(0.0, 2.0 + 1e-9, 0.02)
+    program = SupplyProgram(speed.f0, np.full((2, len(grid) - 1), 2.5))
+    tr = run_program(speed, program, grid)
+    mine = plant.trajectory()
+    for name in ("phi_dot", "M_c1", "xi1", "nu_t"):
+        assert mine[name][-1] == pytest.approx(tr[name][-1], rel=1e-5, abs=1e-9), name

@@ -27,6 +27,8 @@ TYPICAL = {
     "alpha": 1.0, "rope_stretch": 0.01, "phi": 1.0, "psi": 1.0, "x": 10.0, "u": 10.0,
     "alpha_dot": 0.1, "rope_stretch_dot": 0.01, "phi_dot": 0.1, "psi_dot": 0.1, "x_dot": 0.1,
     "u_dot": 0.1,
+    # a speed loop's integrator and torque at the motor shaft [N m] (the rated torques' order)
+    "xi1": 30.0, "M_c1": 30.0, "xi2": 100.0, "M_c2": 100.0,
 }  # fmt: skip
 
 
@@ -94,7 +96,7 @@ class StretchCoordinates:
     def scale(self, x0: np.ndarray) -> np.ndarray:
         """Typical magnitudes of ``Y`` near the model state ``x0`` (variable scaling)."""
         y0 = self.names.view(self.from_model(np.asarray(x0, dtype=float)[: self.model.nx]))
-        s = self.names.pack(TYPICAL)
+        s = self.names.pack({k: v for k, v in TYPICAL.items() if k in self.names})
         for name in ("rope_stretch", "x", "u"):  # ~ m g/(n C2), the load radius, the rope
             k = self.names.index(name)
             s[k] = max(s[k], abs(float(y0[name])))

@@ -152,15 +152,18 @@ def dynamics(v: Variables, implicit: bool, extra_rates, d=None):
         if M.shape[0] == model.nx:  # a full-state E ẋ = F: E T ẏ = F
             E = ca.diagcat(ca.mtimes(M, T), ca.SX.eye(n_rest))
             return ca.vertcat(rhs, *rates, *extra), E
-        qd = model.indices(["qd"])
-        E = ca.diagcat(ca.SX.eye(model.nx - len(qd)), ca.mtimes(M, T[qd, qd]), ca.SX.eye(n_rest))
-        return ca.vertcat(st.take(v.Y, "qd"), rhs, *rates, *extra), E
+        q, qd = model.indices(["q"]), model.indices(["qd"])
+        # q, q̇, then a speed loop's states (their rates explicit), references, extra states
+        loop = model.drive_rates(v.x, v.f, p)
+        E = ca.diagcat(ca.SX.eye(len(q)), ca.mtimes(M, T[qd, qd]), ca.SX.eye(loop.numel() + n_rest))
+        return ca.vertcat(st.take(v.Y, "qd"), rhs, loop, *rates, *extra), E
     xdot = model.f(v.x, v.f, p) if d is None else model.f_disturbed(v.x, v.f, p, d)
     if not mechanical:
         return ca.vertcat(ca.solve(T, xdot), *rates, *extra), None
     qd = model.indices(["qd"])
     ydd = ca.solve(T[qd, qd], model.state(xdot).qd)  # T_v is constant: a solve of numbers
-    return ca.vertcat(st.take(v.Y, "qd"), ydd, *rates, *extra), None
+    loop = model.state(xdot)["drive"] if "drive" in model.states else ca.SX(0, 1)
+    return ca.vertcat(st.take(v.Y, "qd"), ydd, loop, *rates, *extra), None
 
 
 def elastic_torque(v: Variables) -> ca.SX:

@@ -339,14 +339,16 @@ def controls_csv(result: OptimalResult, dt: float | None = None) -> str:
 
 def commands_csv(result: OptimalResult, problem: Problem) -> str:
     """``commands.csv``: the optimal converter references as breakpoints (the OCP grid's
-    knots, linear in between, then the hold's end), in Hz, motor rpm and % of rated
+    knots, linear in between, then the hold's end), in Hz, motor rpm (a speed loop's
+    reference: ``n_ref``) and % of rated
     (:func:`cranectl.simulation.trajectory.breakpoint_csv`)."""
     sol, tr = result.solution, result.trajectory
     t = np.append(np.asarray(sol.t_grid, dtype=float), tr.t[-1])
     refs = result.references
     refs = np.hstack([refs, refs[:, -1:]])
     motors = (problem.motors.slew, problem.motors.hoist)
-    return breakpoint_csv(t, refs, tuple((m.f_n, m.omega_0) for m in motors))
+    speed = tuple(m.control == "speed" for m in motors)  # a speed loop's reference in rpm
+    return breakpoint_csv(t, refs, tuple((m.f_n, m.omega_0) for m in motors), speed)
 
 
 def optimize(

@@ -43,7 +43,12 @@ def csv_header(columns: tuple[str, ...]) -> str:
     return ",".join(f"{c} [{UNITS[c]}]" if c in UNITS else c for c in columns)
 
 
-def breakpoint_csv(t: np.ndarray, refs: np.ndarray, rated: tuple[tuple[float, float], ...]) -> str:
+def breakpoint_csv(
+    t: np.ndarray,
+    refs: np.ndarray,
+    rated: tuple[tuple[float, float], ...],
+    speed: tuple[bool, ...] = (False, False),
+) -> str:
     """The converter references as a breakpoint table a drive can take.
 
     Parameters
@@ -57,12 +62,15 @@ def breakpoint_csv(t: np.ndarray, refs: np.ndarray, rated: tuple[tuple[float, fl
         ``(f_n [Hz], omega_0 [rad/s])`` of the slewing and the hoist motor: the references
         are also given as the motor's synchronous speed ``f / f_n · omega_0`` [rpm] and as
         a percentage of the rated frequency.
+    speed
+        Per motor, whether its converter closes a speed loop: its reference is then the motor
+        speed itself, ``n{k}_ref [rpm]`` (the same number, ``f / f_n · omega_0``).
     """
     cols = [np.asarray(t, dtype=float)] + [np.asarray(r, dtype=float) for r in refs]
     names = ["t [s]", "f1 [Hz]", "f2 [Hz]"]
     for k, (f_n, omega_0) in enumerate(rated, start=1):
         cols.append(refs[k - 1] / f_n * omega_0 * 60 / (2 * np.pi))
-        names.append(f"n{k}_sync [rpm]")
+        names.append(f"n{k}_ref [rpm]" if speed[k - 1] else f"n{k}_sync [rpm]")
     for k, (f_n, _) in enumerate(rated, start=1):
         cols.append(100 * refs[k - 1] / f_n)
         names.append(f"f{k} [% of rated]")
