@@ -510,3 +510,14 @@ def test_a_setting_the_rti_does_not_read_is_warned_naming_key_and_solver(key, va
     assert f"mpc.{key} = {value} is not used by mpc.solver 'rti'" in line
     res = run_cli("check", MPC, "--set", "mpc.solver=ipopt", "--set", f"mpc.{key}={value}")
     assert res.returncode == EXIT_OK and "warning" not in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize("solver", ["sqp", "fatrop"])
+def test_a_free_final_time_on_a_stage_wise_solver_is_refused(solver):
+    """HPIPM and Fatrop cannot take the free final time's column (their init asserted: exit
+    70 before); refused naming the key."""
+    res = run_cli("check", PAPER, "--set", f"optimal.solver={solver}", "--set",
+                  "optimal.free_final_time=true")  # fmt: skip
+    assert res.returncode == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith(f"error: optimal.solver: is '{solver}'") and "use ipopt" in line

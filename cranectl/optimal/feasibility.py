@@ -42,10 +42,12 @@ def shortest_feasible(problem: Problem) -> OptimalResult | None:
         free_final_time=True,
         final_time=upper,
         min_final_time=min(opt.min_final_time, 0.5 * opt.final_time),
+        # the stage-wise solvers (HPIPM, Fatrop) cannot carry the free final time's column
+        solver="ipopt" if opt.solver in ("sqp", "fatrop") else opt.solver,
     )
     try:
         return shortest_time(problem.replace(optimal=free), opt.residual_sway)
-    except CraneError:
+    except (CraneError, RuntimeError):  # a hint that cannot be found is no hint, not a crash
         return None
 
 

@@ -240,6 +240,12 @@ def _check_optimal(p: Problem, opt: Optimal) -> None:
             f"is {opt.hold:g} s; must cover at least two pendulum periods "
             f"(2 x 2 pi sqrt(u0/g) = {2 * period:.4g} s)",
         )
+    if opt.free_final_time and opt.solver in ("sqp", "fatrop"):
+        raise ProblemError(
+            "optimal.solver",
+            f"is {opt.solver!r}; its stage-wise QP cannot carry the free final time "
+            "(optimal.free_final_time couples every interval): use ipopt",
+        )
     if opt.free_final_time and opt.min_final_time >= opt.final_time:
         raise ProblemError(
             "optimal.min_final_time",

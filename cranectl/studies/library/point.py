@@ -91,6 +91,7 @@ def screen_problem(problem: Problem) -> Problem:
         opt,
         model="full",  # the control model's OCP has a fixed final time
         transcription="collocation",
+        solver="ipopt",  # HPIPM's and Fatrop's stage-wise QPs cannot carry a free final time
         free_final_time=True,
         final_time=3.0 * opt.final_time,
         min_final_time=0.25 * opt.final_time,
