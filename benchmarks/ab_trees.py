@@ -26,7 +26,7 @@ from cranectl import Optimizer
 from cranectl.problem import load_problem
 p = load_problem(sys.argv[2] + "/problems/paper_startup.yaml")
 t = time.perf_counter()
-opt = Optimizer(p, verbose=False)
+opt = Optimizer(bind(p), verbose=False)
 build = time.perf_counter() - t
 r = opt.solve()
 total = time.perf_counter() - t - r.resimulation_time_s

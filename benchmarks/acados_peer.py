@@ -16,13 +16,13 @@ Two processes, one run:
 2. a second one, started with only ``DIR/acados`` on the path (a folder holding a link to
    it), acados' environment variables set and its libraries on ``LD_LIBRARY_PATH`` (never in
    the process whose CasADi loads its own HPIPM: the two libhpipm collide), builds the same
-   OCP for acados from the project's own statement (:func:`cranectl.control.rti_ocp.
-   build_rti_ocp`: the control model, the horizon, the weights; scaled as the project scales
-   it; the same RK4 step as the dynamics, the same RK4-quadrature least-squares residuals,
-   the same soft path rows and bounds, HPIPM in robust mode at the same tolerances without
-   condensing) and replays the recorded sequence: per sample the shift, the parameters and
-   the preparation phase (untimed for the ratio), then the feedback phase from the recorded
-   estimate, timed.
+   OCP for acados from the project's own statement (:func:`cranectl.optimal.receding.
+   build_horizon_ocp`, the real-time MPC's: the control model, the horizon, the weights;
+   scaled as the project scales it; the same RK4 step as the dynamics, the same RK4-quadrature
+   least-squares residuals, the same soft path rows and bounds, HPIPM in robust mode at the
+   same tolerances without condensing) and replays the recorded sequence: per sample the
+   shift, the parameters and the preparation phase (untimed for the ratio), then the feedback
+   phase from the recorded estimate, timed.
 
 It prints both distributions side by side and ``RTI/acados median step ratio X`` (feedback
 phases: the step the controller waits for). acados generates and compiles C code into a
@@ -120,26 +120,30 @@ def _acados_env(target: Path, scratch: Path) -> dict:
 
 def _replay(problem_path: str, sets: list[str], data: Path, scratch: Path) -> None:
     """(In the acados process.) Build the same OCP for acados, replay, print JSON times."""
+    import dataclasses
+
     import casadi as ca
     from acados.acados_template import AcadosModel, AcadosOcp, AcadosOcpSolver
 
-    from cranectl.control.ocp import horizon_of
-    from cranectl.control.rti_ocp import build_rti_ocp
-    from cranectl.model.reduced import build_reduced_model
+    from cranectl.optimal.horizon import horizon_of
+    from cranectl.optimal.receding import build_horizon_ocp
     from cranectl.problem import bind, load_problem
     from cranectl.transcription.layout import Layout
     from cranectl.transcription.nlp import _path_bounds
     from cranectl.transcription.qp import HPIPM_INF
 
     problem = load_problem(problem_path, ["mpc.solver=rti", *sets])
-    setup, model = bind(problem), build_reduced_model(problem.model)
-    ocp, method, lsq, lay = build_rti_ocp(
-        setup, model, problem.mpc, horizon_of(problem, problem.mpc), False, sway_reference=True
-    )
+    lay = build_horizon_ocp(
+        bind(problem, model="control"), problem.mpc, horizon_of(problem, problem.mpc), "rti",
+        False, sway_reference=True,
+    )  # fmt: skip
+    # The initial-value embedding, as the RTI controller does: no initial rows.
+    ocp, method = dataclasses.replace(lay.ocp, initial=None), lay.method
+    lsq = lay.statement.least_squares
     layout = Layout(ocp, method, order="stages")
     nx, nu, N = layout.nx, layout.nu, layout.N
     sx, su = np.asarray(layout.sx), np.asarray(layout.su)
-    x, u, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", lay.size)
+    x, u, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", lay.fields.size)
     X, U, h = x * sx, u * su, lay.h
     # One RK4 step per interval and the RK4 quadrature of the residuals: the project's
     # stage (transcription/rti_qp.py, stage_function), in the same scaled variables.
@@ -176,7 +180,7 @@ def _replay(problem_path: str, sets: list[str], data: Path, scratch: Path) -> No
     ao.constraints.lbx = np.clip(x_lb[bounded], -HPIPM_INF, HPIPM_INF)
     ao.constraints.ubx = np.clip(x_ub[bounded], -HPIPM_INF, HPIPM_INF)
     ao.constraints.x0 = np.zeros(nx)
-    ao.parameter_values = np.zeros(lay.size)
+    ao.parameter_values = np.zeros(lay.fields.size)
     o = ao.solver_options
     o.tf = lay.horizon
     o.integrator_type = "DISCRETE"

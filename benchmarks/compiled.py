@@ -15,6 +15,7 @@ import tempfile
 from dataclasses import dataclass, field
 
 from cranectl.optimal import Optimizer
+from cranectl.problem import bind
 
 from .common import fmt_ratio, fmt_time, median, per_call_ms, table
 from .optimal_control import WARM_CASES, problem_for
@@ -54,14 +55,14 @@ def run(Ns=(25, 50, 100, 200, 400), *, repeats: int = 3, log=print) -> dict[int,
 def _grid(N: int, repeats: int, log) -> CompiledResult:
     r = CompiledResult(N)
     problem = problem_for(N)
-    first = Optimizer(problem, verbose=False, compile=True)
+    first = Optimizer(bind(problem), verbose=False, compile=True)
     r.first_build = first.build_time_s
     log(f"  N={N:4d} compiled: first build (compiles) {fmt_time(r.first_build)}")
     for rep in range(repeats):
         try:
-            vm = Optimizer(problem, verbose=False)
+            vm = Optimizer(bind(problem), verbose=False)
             vm_res = vm.solve()
-            opt = Optimizer(problem, verbose=False, compile=True)
+            opt = Optimizer(bind(problem), verbose=False, compile=True)
             res = opt.solve()
         except Exception as exc:  # noqa: BLE001 - a failed solve is a result too
             r.failures.append(f"{exc}"[:200])

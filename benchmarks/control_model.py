@@ -25,6 +25,7 @@ import os
 import numpy as np
 
 from cranectl.optimal import Optimizer
+from cranectl.problem import bind
 
 from .common import fmt_ratio, fmt_time, machine, median, paper_problem, spread, table
 
@@ -52,7 +53,7 @@ def run(N: int = 100, repeats: int = 3, compile_modes=(False, True), log=print) 
             if "optimal.solver=sqp" in sets:  # the SQP compiles unless told not to
                 sets = (*sets, f"optimal.solver_options.compile={str(compile).lower()}")
             problem = paper_problem(f"optimal.collocation.intervals={N}", *sets)
-            opt = Optimizer(problem, verbose=False, compile=compile)
+            opt = Optimizer(bind(problem), verbose=False, compile=compile)
             rows.append({"name": name, "compile": compile, "opt": opt, "cold": [], "warm": [],
                          "build": opt.build_time_s, "warm_problem": paper_problem(
                              f"optimal.collocation.intervals={N}", *sets, WARM)})  # fmt: skip

@@ -120,7 +120,7 @@ def warm_cache(args) -> str:
     out = []
     for name, source in manoeuvre_sources(PAPER, [*args.set, *MODELS[args.model]]).items():
         start = time.perf_counter()
-        opt = Optimizer(long_problem(source.load()), verbose=False, threads=1)
+        opt = Optimizer(bind(long_problem(source.load())), verbose=False, threads=1)
         hit = getattr(opt.transcription, "compiled_from_cache", None)
         out.append(f"{name} {time.perf_counter() - start:.1f} s (cache hit: {hit})")
     return "; ".join(out)

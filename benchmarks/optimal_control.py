@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cranectl.optimal import Optimizer
+from cranectl.problem import bind
 
 from . import peer
 from .common import fmt_ratio, fmt_time, loglog_slope, median, paper_problem, spread, table
@@ -109,7 +110,7 @@ def run(
         pr = peers.setdefault(N, PeerResult(N)) if do_peer else None
         n_peer = repeats if peer_repeats is None else peer_repeats
         for rep in range(repeats):
-            opt = Optimizer(problem, verbose=False)
+            opt = Optimizer(bind(problem), verbose=False)
             try:
                 res = opt.solve()
             except Exception as exc:  # noqa: BLE001 - a failed solve is a result too
@@ -139,7 +140,7 @@ def run(
             # Iterations of a cold solve of each changed problem, for the warm-start gain.
             for key, p2 in warm_problems.items():
                 try:
-                    c = Optimizer(p2, verbose=False).solve()
+                    c = Optimizer(bind(p2), verbose=False).solve()
                     g.warm_cold_iterations[key] = c.solution.iterations
                 except Exception as exc:  # noqa: BLE001
                     g.failures.append(f"cold {key}: {exc}"[:200])

@@ -57,7 +57,7 @@ import casadi as ca
 import numpy as np
 
 from cranectl.optimal import CraneOCP, build_crane_ocp
-from cranectl.problem import Problem
+from cranectl.problem import Problem, bind
 from cranectl.transcription import DEFAULT_IPOPT_OPTIONS
 
 
@@ -179,8 +179,6 @@ def solve_with_rockit(
 def _numbers(cocp: CraneOCP, problem: Problem):
     """The crane's ``P`` and guess: :meth:`CraneOCP.numbers` (older trees bundled them)."""
     if hasattr(cocp, "numbers"):
-        from cranectl.problem import bind
-
         return cocp.numbers(bind(problem))
     return cocp
 
@@ -193,8 +191,8 @@ def explicit_statement(problem: Problem) -> CraneOCP:
     has no way to express other than as a DAE with extra algebraic variables.
     """
     if "implicit" in inspect.signature(build_crane_ocp).parameters:
-        return build_crane_ocp(problem, implicit=False)
-    return build_crane_ocp(problem)
+        return build_crane_ocp(bind(problem), implicit=False)
+    return build_crane_ocp(bind(problem))
 
 
 def _state_derivative(o) -> ca.Function:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 
 from cranectl.optimal import Optimizer
+from cranectl.problem import bind
 
 from .common import machine, per_call_ms
 from .optimal_control import problem_for
@@ -25,7 +26,7 @@ def main(argv=None) -> int:
     )
     args = ap.parse_args(argv)
     problem = problem_for(args.N, *args.set)
-    opt = Optimizer(problem, verbose=False, threads=args.threads, compile=args.compile)
+    opt = Optimizer(bind(problem), verbose=False, threads=args.threads, compile=args.compile)
     res = opt.solve()
     stats = res.solution.stats
     it = max(res.solution.iterations, 1)

@@ -31,9 +31,9 @@ from cranectl.optimal.robust import RobustOptimizer
 warnings.simplefilter("ignore")
 tree, overrides = Path(sys.argv[1]), sys.argv[2:]
 problem = load_problem(tree / "problems" / "paper_startup_robust.yaml", overrides)
-nominal = Optimizer(problem, verbose=False).solve().solution
+nominal = Optimizer(bind(problem), verbose=False).solve().solution
 start = time.perf_counter()
-robust = RobustOptimizer(problem, nominal=nominal)
+robust = RobustOptimizer(bind(problem), nominal=nominal)
 build = time.perf_counter() - start
 solves = []
 solve = robust.transcription.solve

@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     warm_options = {**CRANE_WARM_START, **_options(args.warm_option)}
     total_it = total_time = failures = 0
     for N in args.N:
-        statement = build_crane_ocp(problem_for(N))  # built once; each crane changes P
+        statement = build_crane_ocp(bind(problem_for(N)))  # built once; each crane changes P
         nominal = statement.numbers(bind(problem_for(N)))
         tr = Transcription(
             statement.ocp,

@@ -19,6 +19,8 @@ import time
 import casadi as ca
 import numpy as np
 
+from cranectl.problem import bind
+
 from .common import fmt_time, machine, median, paper_problem, table
 
 
@@ -146,7 +148,7 @@ def crane_rounds(N: int, solvers: tuple[str, ...]) -> str:
     for solver in solvers:
         problem = paper_problem(f"optimal.collocation.intervals={N}", f"optimal.solver={solver}")
         start = time.perf_counter()
-        opt = Optimizer(problem, verbose=False)
+        opt = Optimizer(bind(problem), verbose=False)
         build = time.perf_counter() - start
         res = opt.solve()
         m = res.metrics

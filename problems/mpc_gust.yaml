@@ -23,7 +23,7 @@ mpc:
   t_end: 30
   sample_time: 0.2
   horizon: 10
-  intervals: 25
+  intervals: 50        # h = 0.2 s: one interval per sample (the real-time MPC checks it)
   degree: 2
   compile: true
   # The speed term light and the sway angle's deviation from its steady motion (the lean

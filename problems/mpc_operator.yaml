@@ -24,7 +24,7 @@ mpc:
   t_end: 45
   sample_time: 0.2
   horizon: 10
-  intervals: 25
+  intervals: 50        # h = 0.2 s: one interval per sample (the real-time MPC checks it)
   degree: 2
   compile: true
   # The sway weighted ten times the default: with 0.1 the crane swung 20 mrad while it

@@ -18,6 +18,6 @@ mpc:
   t_end: 40            # s: the 20 s start-up and two pendulum periods of hold
   sample_time: 0.2     # s
   horizon: 10          # s, > one pendulum period (9.0 s at u = 20 m, 9.8 s at 24 m)
-  intervals: 25        # h = 0.4 s
+  intervals: 50         # h = 0.2 s: one interval per sample (the real-time MPC checks it)
   degree: 2
   compile: true        # C derivatives (first run compiles ~1 min, later runs load them)

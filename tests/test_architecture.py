@@ -200,15 +200,37 @@ CRANE_VECTORS = frozenset(
 _LAYOUT_OWNERS = {"model", "transcription"}
 
 
+#: Names of layout sizes: an index computed from them (``X[: model.nx]``, ``Y[nx : nx + 2]``)
+#: is a position as much as an integer literal is.
+_SIZES = frozenset("nx nu n_p nd ny nq _NX n_full".split())
+
+
 def _is_integer_index(node: ast.AST) -> bool:
-    """An integer literal, or a slice whose given bounds are all integer literals."""
-    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+    """A position: an integer literal, a list of them, an expression of literals and layout
+    sizes (``nx``, ``model.n_p``), or a slice whose given bounds are all positions."""
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
         node = node.operand
     if isinstance(node, ast.Constant):
         return isinstance(node.value, int) and not isinstance(node.value, bool)
+    if isinstance(node, (ast.List, ast.Tuple)):
+        return bool(node.elts) and all(_is_integer_index(e) for e in node.elts)
     if isinstance(node, ast.Slice):
         bounds = [b for b in (node.lower, node.upper) if b is not None]
         return bool(bounds) and all(_is_integer_index(b) for b in bounds)
+    return _is_size(node)
+
+
+def _is_size(node: ast.AST) -> bool:
+    """An expression of layout sizes and integer literals, with at least one size in it."""
+    if isinstance(node, ast.Name):
+        return node.id in _SIZES
+    if isinstance(node, ast.Attribute):
+        return node.attr in _SIZES
+    if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub, ast.Mult)):
+        sides = (node.left, node.right)
+        literal = [isinstance(n, ast.Constant) and isinstance(n.value, int) for n in sides]
+        known = all(lit or _is_size(n) for lit, n in zip(literal, sides, strict=True))
+        return known and not all(literal)
     return False
 
 
@@ -251,20 +273,13 @@ def crane_subscripts_in(package: Path) -> dict[str, list[str]]:
 
 
 def test_no_integer_subscript_of_a_crane_vector():
-    """Outside ``model/`` a crane vector is read by name, not by position (issue #19)."""
+    """Outside ``model/`` and ``transcription/`` a crane vector is read by name, not by
+    position (issues #19, #25): no integer literal, index list or slice from layout sizes."""
     found = crane_subscripts_in(PACKAGE)
-    counts = {module: len(hits) for module, hits in found.items()}
-    assert counts == _NOT_YET_NAMED, (
-        "crane vectors indexed by position (use model.state(x).name, model.index(name), a "
-        "Names layout):\n"
-        + "\n".join(f"{m}: {h}" for m, h in found.items() if counts[m] != _NOT_YET_NAMED.get(m))
+    assert not found, (
+        "crane vectors indexed by position (use model.state(x).name, model.index(name), "
+        "model.split(X), a Names layout):\n" + "\n".join(f"{m}: {h}" for m, h in found.items())
     )
-
-
-#: The real-time-iteration MPC landed (issue #21) while the rest was converted: its three
-#: modules still index by position, counted here so the number cannot grow; a module that
-#: is converted must leave this table (the check fails on any change).
-_NOT_YET_NAMED = {"control/rti_ocp.py": 16, "control/rti_mpc.py": 1}
 
 
 def test_the_subscript_check_sees_a_planted_index():
@@ -272,6 +287,8 @@ def test_the_subscript_check_sees_a_planted_index():
     assert crane_subscripts(planted) == ["2: x[6]", "2: sol.x_grid[12:14, 0]"]
     named = "def f(model, x, X, k):\n    return model.state(x).phi_dot + X[:, -1] + x[k]\n"
     assert crane_subscripts(named) == []
+    sizes = "def f(m, X, x0, nx):\n    return X[: m.nx], X[nx : nx + 2], x0[[0, 1, 4]], X[k:]\n"
+    assert crane_subscripts(sizes) == ["2: X[:m.nx]", "2: X[nx:nx + 2]", "2: x0[[0, 1, 4]]"]
 
 
 def test_the_subscript_check_walks_every_layer_but_the_owners(tmp_path):
@@ -280,3 +297,30 @@ def test_the_subscript_check_walks_every_layer_but_the_owners(tmp_path):
         (tmp_path / layer).mkdir()
         (tmp_path / layer / "planted.py").write_text("def f(X):\n    return X[12:14]\n")
     assert crane_subscripts_in(tmp_path) == {"optimal/planted.py": ["2: X[12:14]"]}
+
+
+def ocp_constructions(package: Path) -> list[str]:
+    """``module:line`` of every call of the transcription's ``OCP(...)`` outside it."""
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        rel = path.relative_to(package)
+        if rel.parts[0] == "transcription":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and _vector_name(node.func) == "OCP":
+                found.append(f"{rel}:{node.lineno}")
+    return found
+
+
+def test_the_crane_ocp_is_constructed_in_one_place():
+    """One statement (issue #25): the open loop on either model, the IPOPT MPC and the
+    real-time MPC are roles of :func:`cranectl.optimal.statement.crane_statement`."""
+    found = ocp_constructions(PACKAGE)
+    assert len(found) == 1 and found[0].startswith("optimal/statement.py:"), found
+
+
+def test_the_construction_check_sees_a_planted_ocp(tmp_path):
+    for layer in ("control", "transcription"):
+        (tmp_path / layer).mkdir()
+        (tmp_path / layer / "m.py").write_text("def f(F):\n    return OCP(dynamics=F, T=1)\n")
+    assert ocp_constructions(tmp_path) == ["control/m.py:2"]

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cranectl.problem import bind
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # benchmarks/ is a top-level folder, not an installed package
     sys.path.insert(0, str(ROOT))
@@ -107,7 +109,7 @@ def _agree(N: int):
     from cranectl.optimal import Optimizer
 
     problem = optimal_control.problem_for(N)
-    opt = Optimizer(problem, verbose=False)
+    opt = Optimizer(bind(problem), verbose=False)
     res = opt.solve()
     rk = peer.solve_with_rockit(problem)
     assert rk.success

@@ -11,6 +11,7 @@ from test_collocation import CRANE_GUESS, _acceleration_limited
 from cranectl import compiled
 from cranectl.errors import ProblemError
 from cranectl.optimal import Optimizer
+from cranectl.problem import bind
 from cranectl.transcription import Collocation, Transcription
 
 
@@ -90,15 +91,17 @@ def test_optimizer_reports_a_missing_compiler_by_the_option(cache, monkeypatch) 
     monkeypatch.setenv("CC", "no-such-compiler")
     monkeypatch.setenv("PATH", "")
     with pytest.raises(ProblemError, match="--compile"):
-        Optimizer(paper_problem("optimal.collocation.intervals=20"), verbose=False, compile=True)
+        Optimizer(
+            bind(paper_problem("optimal.collocation.intervals=20")), verbose=False, compile=True
+        )
 
 
 @pytest.mark.slow
 def test_compiled_crane_ocp_has_the_same_optimum(cache) -> None:
     # The crane's interval derivatives compile in about 25 s.
     problem = paper_problem("optimal.collocation.intervals=40")
-    plain = Optimizer(problem, verbose=False).solve()
-    fast = Optimizer(problem, verbose=False, compile=True).solve()
+    plain = Optimizer(bind(problem), verbose=False).solve()
+    fast = Optimizer(bind(problem), verbose=False, compile=True).solve()
     assert fast.solution.cost == pytest.approx(plain.solution.cost, rel=1e-9)
     np.testing.assert_allclose(fast.solution.w, plain.solution.w, atol=1e-6)
 

@@ -134,13 +134,13 @@ def test_rk4_with_0_2_s_steps_follows_idas(startup, control):
     assert agreement.largest_eigenvalue < 3.0
     T = startup.problem.optimal.final_time
     grid = np.linspace(0.0, T, 101)
+    from cranectl.simulation import Simulator
     from cranectl.simulation.programs import linear_ramp
-    from cranectl.simulation.reduced import ControlSimulator
 
     f = linear_ramp(startup.problem, startup.f0, grid, T)
     program = SupplyProgram.from_samples(grid, f)
-    x0 = np.array(control.from_full(startup.x0, startup.p)).ravel()
-    reference = ControlSimulator(control, grid).run(x0, startup.p, program)
+    x0 = bind(startup.problem, model="control").x0
+    reference = Simulator(control, grid, "idas", 1e-8, 1e-10).run(x0, startup.p, program)
     X, w = ca.SX.sym("X", control.nx + 2), ca.SX.sym("w", 2)
     rhs = ca.Function("rhs", [X, w], [ca.vertcat(control.f(X[:8], X[8:], startup.p), w)])
     h = grid[1] - grid[0]

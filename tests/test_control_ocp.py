@@ -17,8 +17,8 @@ import pytest
 
 from cranectl.errors import ProblemError
 from cranectl.model.reduced import steady_motion
-from cranectl.optimal import Optimizer, parameters
-from cranectl.optimal.control_statement import build_control_ocp, largest_eigenvalue
+from cranectl.optimal import Optimizer, build_crane_ocp
+from cranectl.optimal.optimizer import largest_eigenvalue
 from cranectl.optimal.terminal import END_POSITIONS
 from cranectl.problem import bind, load_problem
 from cranectl.simulation import SupplyProgram
@@ -34,6 +34,11 @@ CONTROL = [
 ]
 
 
+def _control(*sets):
+    """The problem bound to the control model."""
+    return bind(_problem(*sets), model="control")
+
+
 def _problem(*sets):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -43,19 +48,21 @@ def _problem(*sets):
 def test_terminal_rows_vanish_on_the_control_models_steady_motion():
     """The end targets (the full model's steady motion with the rope paying out) are the
     control model's too."""
-    cocp = build_control_ocp(_problem(*CONTROL))
-    P, model = cocp.parameters, cocp.model
-    p, u_e = parameters.get(P, "p"), float(parameters.get(P, "end_u"))
-    f_end = parameters.get(P, "end_f")
+    setup = _control(*CONTROL)
+    cocp = build_crane_ocp(setup)
+    numbers = cocp.numbers(setup)
+    P, model = numbers.parameters, cocp.model
+    p, u_e = cocp.fields.get(P, "p"), float(cocp.fields.get(P, "end_u"))
+    f_end = cocp.fields.get(P, "end_f")
     for u in (u_e, u_e + 1.0):  # the slope carries the targets to another rope length
         _, lowering = steady_motion(model, p, u, f_end)
         # On the manifold the load radius grows with the rope: ẋ = (dx/du) u̇.
-        x_rate = END_POSITIONS.view(parameters.get(P, "end_slope")).load_radius * lowering
+        x_rate = END_POSITIONS.view(cocp.fields.get(P, "end_slope")).load_radius * lowering
         x, _ = steady_motion(model, p, u, f_end, x_rate=x_rate)
         X = np.concatenate([x, f_end, [7e4]])
         rows = np.array(cocp.ocp.terminal(X, np.zeros(2), P, np.zeros(X.size))).ravel()
         assert np.max(np.abs(rows)) < 2e-3, rows  # mrad, cm, 0.01 rad/s, Hz
-    g0 = np.array(cocp.ocp.initial(np.asarray(cocp.guess.x)[:, 0], P)).ravel()
+    g0 = np.array(cocp.ocp.initial(np.asarray(numbers.guess.x)[:, 0], P)).ravel()
     assert np.max(np.abs(g0)) < 1e-9
 
 
@@ -64,9 +71,9 @@ def test_rk4_steps_follow_the_largest_eigenvalue():
     for N, substeps in ((100, 1), (10, None)):
         ipopt = "optimal.solver=ipopt"
         opt = Optimizer(
-            _problem(*CONTROL, ipopt, f"optimal.collocation.intervals={N}"), verbose=False
+            bind(_problem(*CONTROL, ipopt, f"optimal.collocation.intervals={N}")), verbose=False
         )
-        lam = largest_eigenvalue(opt.crane_ocp)
+        lam = largest_eigenvalue(opt.crane_ocp, opt.numbers)
         assert 0.5 < lam < 3.0  # 1/s: the slow modes only
         m = opt.transcription.method.substeps
         h = opt.crane_ocp.settings.final_time / N
@@ -76,24 +83,26 @@ def test_rk4_steps_follow_the_largest_eigenvalue():
         assert "hess_lag" not in opt.transcription.derivatives
     with pytest.raises(ProblemError, match="shooting_substeps"):
         Optimizer(
-            _problem(*CONTROL, "optimal.collocation.intervals=4", "optimal.shooting_substeps=1"),
+            bind(
+                _problem(*CONTROL, "optimal.collocation.intervals=4", "optimal.shooting_substeps=1")
+            ),
             verbose=False,
         )
 
 
 def test_control_model_refuses_a_free_final_time():
     with pytest.raises(ProblemError, match="optimal.model"):
-        build_control_ocp(_problem(*CONTROL, "optimal.free_final_time=true"))
+        build_crane_ocp(_control(*CONTROL, "optimal.free_final_time=true"))
 
 
 @pytest.fixture(scope="module")
 def reference():
-    return Optimizer(_problem(), verbose=False).solve()
+    return Optimizer(bind(_problem()), verbose=False).solve()
 
 
 @pytest.mark.slow
 def test_shooting_on_the_control_model_reproduces_the_collocation_optimum(reference):
-    result = Optimizer(_problem(*CONTROL), verbose=False).solve()
+    result = Optimizer(bind(_problem(*CONTROL)), verbose=False).solve()
     summary = result.solver_summary()
     assert summary["model"] == "control" and summary["transcription"] == "multiple_shooting"
     assert summary["polish"].startswith("none")
@@ -117,7 +126,9 @@ def test_shooting_on_the_control_model_reproduces_the_collocation_optimum(refere
 
 @pytest.mark.slow
 def test_polish_gives_the_full_models_optimum_where_the_bound_is_not_met(reference):
-    result = Optimizer(_problem(*CONTROL, "optimal.residual_sway=1e-6"), verbose=False).solve()
+    result = Optimizer(
+        bind(_problem(*CONTROL, "optimal.residual_sway=1e-6")), verbose=False
+    ).solve()
     summary = result.solver_summary()
     assert summary["polish"].startswith("full-model collocation")
     assert summary["control_optimum_residual_sway_rad"] > 1e-6
@@ -131,10 +142,10 @@ def test_the_gauss_newton_sqp_reaches_ipopts_optimum_of_the_same_nlp():
     """optimal.solver: sqp (Gauss-Newton, HPIPM, merit line search) on the control model's
     shooting NLP against IPOPT on the same NLP: the same cost, states, controls and
     re-simulated metrics; the residuals its Hessian comes from are the statement's cost."""
-    sqp = Optimizer(_problem(*CONTROL), verbose=False).solve()
+    sqp = Optimizer(bind(_problem(*CONTROL)), verbose=False).solve()
     assert sqp.solver == "sqp"  # the default on the control model's shooting
     ipopt = Optimizer(
-        _problem(*CONTROL, "optimal.solver=ipopt", "optimal.ipopt.tol=1.0e-10"), verbose=False
+        bind(_problem(*CONTROL, "optimal.solver=ipopt", "optimal.ipopt.tol=1.0e-10")), verbose=False
     ).solve()
     a, b = sqp.solution, ipopt.solution
     assert a.success and b.success
@@ -160,8 +171,8 @@ def test_the_sqp_relaxes_an_inconsistent_first_qp_and_solves_the_braking():
             warnings.simplefilter("ignore")
             return load_problem("problems/paper_braking.yaml", [*CONTROL, *sets])
 
-    sqp = Optimizer(braking(), verbose=False).solve()
-    ipopt = Optimizer(braking("optimal.solver=ipopt"), verbose=False).solve()
+    sqp = Optimizer(bind(braking()), verbose=False).solve()
+    ipopt = Optimizer(bind(braking("optimal.solver=ipopt")), verbose=False).solve()
     theta = sqp.solver_summary()["sqp_iterations"]["theta"]
     assert theta[0] < 1.0 and theta[-1] == 1.0
     assert sqp.solution.cost == pytest.approx(ipopt.solution.cost, rel=1e-6)

@@ -100,7 +100,7 @@ def test_the_load_mass_is_learnt_on_a_heavier_plant():
                   "cvodes", 1e-8, 1e-10)  # fmt: skip
     plant.reset(heavy.x0, heavy.f0)
     model, settings = build_reduced_model(problem.model), Estimator()
-    x0 = np.asarray(model.from_full(s.x0, s.p)).ravel()
+    x0 = bind(problem, model="control").x0
     ekf = Ekf(model, s.model, s.p, TS, Sensors(), settings, x0)
     u0, z = problem.initial.u0, problem.crane.z
     est = ekf.initial(x0, np.zeros(3), initial_std(ekf, settings, u0, z))

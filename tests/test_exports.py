@@ -13,6 +13,7 @@ import pytest
 from conftest import PAPER, paper_problem
 
 from cranectl.optimal import Optimizer, commands_csv, controls_csv
+from cranectl.problem import bind
 from cranectl.simulation.trajectory import CSV_COLUMNS, UNITS, Trajectory
 
 
@@ -28,7 +29,7 @@ def problem():
 
 @pytest.fixture(scope="module")
 def result(problem):
-    return Optimizer(problem, verbose=False).solve()
+    return Optimizer(bind(problem), verbose=False).solve()
 
 
 def test_commands_csv_is_the_breakpoint_table_in_hz_rpm_and_percent(problem, result):

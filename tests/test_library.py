@@ -24,6 +24,7 @@ from conftest import PAPER, ROOT
 from cranectl.analysis.metrics import compute_metrics
 from cranectl.errors import OCPError, ProblemError
 from cranectl.optimal import Optimizer
+from cranectl.problem import bind
 from cranectl.studies.engine import EngineOptions, ProblemSource
 from cranectl.studies.library.build import MODELS, Frontier, parse_grid, run_library
 from cranectl.studies.library.check import check_library
@@ -276,7 +277,7 @@ def test_breakpoint_export_round_trips_through_the_simulator(reference, tmp_path
     lib = Library.open(reference)
     problem = lib.problem("startup", m=2500)
     tr = simulate_commands(problem, t, f)
-    direct = Optimizer(problem, verbose=False, threads=1).solve().trajectory
+    direct = Optimizer(bind(problem), verbose=False, threads=1).solve().trajectory
     assert np.allclose(tr.t, direct.t, rtol=0, atol=1e-9)
     for name in ("phi", "psi", "x", "u", "nu_r", "nu_t", "M_el1", "M1", "f1", "f2"):
         span = np.ptp(direct[name]) or 1.0

@@ -54,7 +54,7 @@ def test_the_crane_gain_stabilises_the_sampled_linearisation():
     model = build_reduced_model(problem.model)
     ref = hold_reference(s.model, s.X_init)
     lqr = LqrController(s, model, problem.mpc, ref)
-    x0 = np.asarray(model.from_full(s.x0, s.p)).ravel()
+    x0 = bind(problem, model="control").x0
     est = Estimate(x0, s.f0, np.zeros(3), s.p)
     e_bar = lqr.target(ref.values[:2, 0], est)
     e0 = lqr.regulated(est.X)

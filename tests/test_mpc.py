@@ -21,8 +21,8 @@ def _steady(*extra):
 def test_failed_step_applies_the_shifted_previous_plan_and_runs_are_deterministic():
     problem = _steady("mpc.t_end=2.0", "plant.seed=4", "mpc.horizon=4.8", "mpc.intervals=6")
     ref = hold_reference(bind(problem).model, bind(problem).X_init)
-    a = run_closed_loop(problem, ref, realtime=False, fail_steps=frozenset({5, 6}))
-    b = run_closed_loop(problem, ref, realtime=False, fail_steps=frozenset({5, 6}))
+    a = run_closed_loop(bind(problem), ref, realtime=False, fail_steps=frozenset({5, 6}))
+    b = run_closed_loop(bind(problem), ref, realtime=False, fail_steps=frozenset({5, 6}))
     np.testing.assert_array_equal(a.trajectory["nu_t"], b.trajectory["nu_t"])
     np.testing.assert_array_equal(a.measurements, b.measurements)
     assert [k for k, r in enumerate(a.steps) if r.fallback] == [5, 6]
@@ -39,7 +39,7 @@ def test_constant_wind_is_rejected_without_offset():
     is the plant's (no steady offset)."""
     problem = _steady("mpc.t_end=30", "plant.wind.tangential=300")
     setup = bind(problem)
-    loop = run_closed_loop(problem, hold_reference(setup.model, setup.X_init), realtime=False)
+    loop = run_closed_loop(setup, hold_reference(setup.model, setup.X_init), realtime=False)
     tr, last = loop.trajectory, loop.t >= 25
     assert np.mean(loop.estimates["d"][1][last]) == pytest.approx(300.0, rel=0.1)
     speed = np.interp(loop.t[last], tr.t, tr["phi_dot"])
@@ -73,8 +73,8 @@ def test_nominal_closed_loop_reproduces_the_open_loop_optimum():
         "slew_motor_speed", "column_angle", "drum_angle", "rope_angle_radial",
         "rope_angle_tangential", "torque_slew", "torque_hoist")]  # fmt: skip
     problem = paper_problem("mpc.track=optimal", "mpc.t_end=36", *COARSE, *zero)
-    opt = Optimizer(problem, verbose=False).solve()
-    loop = run_closed_loop(problem, optimal_reference(opt.trajectory), realtime=False)
+    opt = Optimizer(bind(problem), verbose=False).solve()
+    loop = run_closed_loop(bind(problem), optimal_reference(opt.trajectory), realtime=False)
     tr = with_steady(loop.trajectory, bind(problem))
     closed = compute_metrics(tr, hold_start=opt.final_time)
     assert closed["residual_sway_rad"] <= 1e-3

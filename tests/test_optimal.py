@@ -8,6 +8,7 @@ from cranectl.analysis.metrics import sway_deviation
 from cranectl.errors import OCPError
 from cranectl.model import STATES
 from cranectl.optimal import Optimizer, optimize
+from cranectl.problem import bind
 
 COARSE = ("optimal.collocation.intervals=50",)
 
@@ -100,12 +101,12 @@ def test_a_torque_bound_below_the_resistance_is_reported_not_crashed():
 
 def test_warm_re_solve_for_another_load_needs_no_rebuild_and_fewer_iterations():
     problem = _problem("paper_startup")
-    optimizer = Optimizer(problem, verbose=False)
+    optimizer = Optimizer(bind(problem), verbose=False)
     solver = optimizer.transcription.solver
     first = optimizer.solve()
     heavier = _problem("paper_startup", "crane.m=2500")
     warm = optimizer.solve(heavier, warm_start=first.solution)
-    cold = Optimizer(heavier, verbose=False).solve()
+    cold = Optimizer(bind(heavier), verbose=False).solve()
     assert optimizer.transcription.solver is solver
     assert warm.solution.iterations < cold.solution.iterations
     assert warm.solution.cost == pytest.approx(cold.solution.cost, rel=1e-4)
@@ -130,8 +131,12 @@ def test_a_warm_start_from_another_layout_is_refused(tmp_path):
     from cranectl.errors import ProblemError
     from cranectl.optimal import WarmStart
 
-    coarse = Optimizer(_problem("paper_startup", "optimal.collocation.intervals=20"), verbose=False)
-    fine = Optimizer(_problem("paper_startup", "optimal.collocation.intervals=21"), verbose=False)
+    coarse = Optimizer(
+        bind(_problem("paper_startup", "optimal.collocation.intervals=20")), verbose=False
+    )
+    fine = Optimizer(
+        bind(_problem("paper_startup", "optimal.collocation.intervals=21")), verbose=False
+    )
     fake = WarmStart(
         np.zeros(coarse.transcription.n_w), np.zeros(1), np.zeros(1),
         coarse.transcription.layout.fingerprint,

@@ -147,14 +147,15 @@ def test_the_mpc_and_the_open_loop_share_one_statement(paper):
     """The MPC's OCP is built from the open loop's pieces: at the same state, rates and crane
     its dynamics (no wind) and path rows (slack 0) are the open loop's, row for row, with the
     same bounds; only the open loop's peak-torque plateau rows and extra state differ."""
-    from cranectl.control.ocp import build_mpc_ocp
     from cranectl.optimal import build_crane_ocp
+    from cranectl.optimal.receding import build_horizon_ocp
     from cranectl.problem.mpc_schema import Mpc
 
     setup = bind(paper)
     cocp = build_crane_ocp(setup)
     numbers = cocp.numbers(setup)
-    mpc, _, grid = build_mpc_ocp(setup, Mpc(intervals=5), 10.0)
+    grid = build_horizon_ocp(setup, Mpc(intervals=5), 10.0, "ipopt")
+    mpc = grid.ocp
     st = cocp.variables.states
     shared = [n for n in st.names if n != "peak_elastic_torque"]
     k = 7

@@ -60,7 +60,7 @@ def test_the_robust_startup_calms_every_scenario_crane():
     from cranectl.simulation import SupplyProgram, run_program, simulator_for
 
     problem = load_problem(ROBUST, ["optimal.collocation.intervals=50"])
-    result = RobustOptimizer(problem).solve()
+    result = RobustOptimizer(bind(problem)).solve()
     assert result.metrics["residual_sway_rad"] <= 1e-3
     tr, T = result.trajectory, result.final_time
     program = SupplyProgram.from_samples(tr.t, np.vstack([tr["f1"], tr["f2"]]))

@@ -14,7 +14,7 @@ from cranectl.control.reference import hold_reference
 from cranectl.problem import bind, load_problem
 
 #: A short, uncompiled steady-slewing loop (4 s horizon: 20 intervals of 0.2 s).
-SHORT = ["mpc.solver=rti", "mpc.compile=false", "mpc.horizon=4", "mpc.t_end=2"]
+SHORT = ["mpc.solver=rti", "mpc.compile=false", "mpc.horizon=4", "mpc.intervals=20", "mpc.t_end=2"]
 
 
 def _problem(*overrides: str):
@@ -26,7 +26,7 @@ def _problem(*overrides: str):
 def _loop(problem, **kw):
     setup = bind(problem)
     ref = hold_reference(setup.model, setup.X_init)
-    return run_closed_loop(problem, ref, realtime=False, **kw)
+    return run_closed_loop(setup, ref, realtime=False, **kw)
 
 
 def test_a_forced_failure_applies_the_shifted_plan_and_runs_are_deterministic():
@@ -52,7 +52,8 @@ def test_offset_free_under_a_constant_side_wind():
     period, ended 20 % slow: its plan's tail traded the speed against the sway.)"""
     # The default speed and sway weights: the gust scenario's light speed weight (0.01)
     # approaches the speed slowly (1.2 % at 20 s, 0.3-0.8 % over 28-30 s, measured).
-    problem = _problem("mpc.t_end=30", "mpc.horizon=10", "plant.wind.gust_tangential=null",
+    problem = _problem("mpc.t_end=30", "mpc.horizon=10", "mpc.intervals=50",
+                       "plant.wind.gust_tangential=null",
                        "plant.wind.tangential=300", "mpc.weights.speed=1",
                        "mpc.weights.sway=0.1")  # fmt: skip
     loop = _loop(problem)
@@ -82,7 +83,7 @@ def test_closed_loop_on_the_nominal_plant_reproduces_the_open_loop_optimum():
         warnings.simplefilter("ignore")
         problem = load_problem(
             ROOT / "problems" / "mpc_startup.yaml",
-            ["mpc.solver=rti", "mpc.compile=false", "plant.crane.m=null",
+            ["mpc.solver=rti", "mpc.intervals=50", "mpc.compile=false", "plant.crane.m=null",
              "plant.crane.M0=null", *quiet],
         )  # fmt: skip
     study = run_mpc_study(problem, realtime=False)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from test_collocation import CRANE_GUESS, CRANE_J_STAR, crane_ocp
 
+from cranectl.problem import bind
 from cranectl.transcription import Collocation, Layout, MultipleShooting, Transcription
 from cranectl.transcription.interval import interval_function
 from cranectl.transcription.nlp import build_nlp
@@ -140,7 +141,7 @@ def test_fatrop_reproduces_ipopts_crane_start_up():
 
     results = {}
     for solver in ("ipopt", "fatrop"):
-        res = Optimizer(_problem("paper_startup", f"optimal.solver={solver}"), verbose=False)
+        res = Optimizer(bind(_problem("paper_startup", f"optimal.solver={solver}")), verbose=False)
         results[solver] = res.solve()
     ref, res = results["ipopt"], results["fatrop"]
     summary = res.solver_summary()
@@ -162,4 +163,4 @@ def test_shooting_refuses_unstable_rk4_steps_on_the_crane():
 
     problem = _problem("paper_startup", "optimal.transcription=multiple_shooting")
     with pytest.raises(ProblemError, match="shooting_substeps"):
-        Optimizer(problem, verbose=False)
+        Optimizer(bind(problem), verbose=False)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from .. import errors
 from ..io import INTERRUPTS
+from ..problem import bind
 from .console import bar_callback, heartbeat
 from .console import say as _say
 from .outputs import Outputs
@@ -62,7 +63,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
             result, optimizer = minimum_time(problem, verbose=args.progress, compile=args.compile)
         else:
-            optimizer = Optimizer(problem, verbose=args.progress, compile=args.compile)
+            optimizer = Optimizer(bind(problem), verbose=args.progress, compile=args.compile)
             result = with_hint(problem, lambda: optimizer.solve(warm_start=warm), _say_to(args))
     out.text("commands.csv", commands_csv(result, problem))
     out.text("controls.csv", controls_csv(result, dt=args.dt))

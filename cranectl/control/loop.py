@@ -22,6 +22,7 @@ from functools import partial
 import numpy as np
 
 from ..model.reduced import build_reduced_model
+from ..optimal.horizon import horizon_of
 from ..problem import Problem, Setup, bind
 from ..simulation.plant import Plant, plant_problem, wind_disturbance
 from ..simulation.sensing import SensorNoise, measurement_function
@@ -30,7 +31,6 @@ from .contract import Controller, StepRecord
 from .estimator import Ekf, initial_std
 from .lqr import LqrController
 from .mpc import MpcController
-from .ocp import horizon_of
 from .reference import Reference
 from .rti_mpc import RtiController
 
@@ -114,7 +114,7 @@ SOLVERS = ("ipopt", "rti", "lqr")
 
 
 def run_closed_loop(
-    problem: Problem | Setup,
+    setup: Setup,
     reference: Reference,
     *,
     solver: str | None = None,
@@ -129,10 +129,11 @@ def run_closed_loop(
     step slower than the sample time applies the controller's fallback (as the real crane
     would have to); off, overruns are only recorded, so a run is reproducible on any
     machine. ``x0_estimate``: the filter's initial full-model state (default the problem's).
-    ``problem`` may be bound already, and ``true`` the plant's crane (see :func:`make_plant`).
+    ``setup``: the problem bound to the full model; ``true`` the plant's crane (see
+    :func:`make_plant`).
     """
     # Long: the loop of the module docstring, with its records, reads best in one piece.
-    ctrl = problem if isinstance(problem, Setup) else bind(problem)
+    ctrl = setup
     problem = ctrl.problem
     settings = problem.mpc
     solver = solver or settings.solver

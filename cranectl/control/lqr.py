@@ -15,7 +15,7 @@ the rates held over a sample (``[A_d, B_d] = e^{[A, B; 0, 0] T_s}``,
 .. math:: \sum_k T_s\,\big(\|W^{1/2} C (e_k − e^*_k)\|^2 + w_m \|w_k\|^2\big)
 
 with the MPC's weights on the same normalised outputs (``C = ∂(ν_r, ν_t, ν̇_r, ν̇_t, φ̇, u̇,
-α̇ − φ̇)/∂e``, the scales of :mod:`.rti_ocp`). The control is ``w_k = w^*_k − K(e_k −
+α̇ − φ̇)/∂e``, the scales of :mod:`cranectl.optimal.horizon`). The control is ``w_k = w^*_k − K(e_k −
 e^*_k)``, clipped to the frequency-rate limit, with the target ``e^*`` offset-free: the
 steady motion of the commanded speeds under the estimated wind and load, solved each step
 by Newton from the last one (:class:`~.steady.SteadyMotion`), plus, while a planned motion is
@@ -29,13 +29,15 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ..optimal.horizon import NU_0 as _NU_0
+from ..optimal.horizon import NU_DOT_0 as _NU_DOT_0
+from ..optimal.horizon import OMEGA_0 as _OMEGA_0
+from ..optimal.horizon import V_0 as _V_0
 from ..problem import Setup
 from ..problem.mpc_schema import Mpc
 from .contract import StepRecord
 from .estimator import Estimate, expm, rk4
-from .ocp import _NU_DOT_0, _OMEGA_0, _V_0
 from .reference import Reference
-from .rti_ocp import _NU_0
 from .steady import REGULATED, SteadyMotion
 
 __all__ = ["REGULATED", "LqrController", "dlqr"]
@@ -110,9 +112,9 @@ class LqrController:
         self._C = ca.Function("C", [e, u, p], [ca.jacobian(c, e)])
         # The plan on the control model (state X = (x, f)), RK4 over a sample.
         X = ca.SX.sym("X", m.nx + m.nu)
-        x_next = rk4(lambda z, ff: m.f_disturbed(z, ff, p, d), X[: m.nx], X[m.nx :], w,
-                     self.Ts, 4)  # fmt: skip
-        self._sim = ca.Function("sim", [X, w, p, d], [ca.vertcat(x_next, X[m.nx :] + self.Ts * w)])
+        x, f = m.split(X)
+        x_next = rk4(lambda z, ff: m.f_disturbed(z, ff, p, d), x, f, w, self.Ts, 4)
+        self._sim = ca.Function("sim", [X, w, p, d], [ca.vertcat(x_next, f + self.Ts * w)])
 
     def regulated(self, X: np.ndarray) -> np.ndarray:
         """``e`` of a control state with references ``X = (x, f)``."""
@@ -167,7 +169,7 @@ class LqrController:
         for k in range(K):
             X = np.array(self._sim(X, w[:, k], self.setup.p, d0)).ravel()
             e.append(self.regulated(X))
-        nominal = Estimate(X[: self.model.nx], X[self.model.nx :], d0, self.setup.p)
+        nominal = Estimate(*self.model.split(X), d0, self.setup.p)
         final = self.steady.target(self.reference.values[:2, -1], nominal, restart=True)
         self.steady.target(self.reference.values[:2, 0], est, restart=True)
         return np.array(e).T, w, final

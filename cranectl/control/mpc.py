@@ -1,6 +1,7 @@
 """The MPC step: a warm-started IPOPT re-solve of the horizon's OCP, with a fallback.
 
-Every step solves the collocation OCP of :mod:`.ocp` from the estimated state, warm-started
+Every step solves the receding-horizon collocation OCP (:mod:`cranectl.optimal.horizon`, the
+crane statement's receding-horizon role) from the estimated state, warm-started
 from the previous step's primal and dual point (moved by the whole intervals elapsed,
 :func:`cranectl.transcription.layout.shift_intervals`). IPOPT on the collocation NLP is the
 backend that works on this crane (the fast-solver issue: SQP/HPIPM and the real-time
@@ -20,13 +21,13 @@ import numpy as np
 
 from ..optimal import CRANE_WARM_START
 from ..optimal.blocks import RATES
+from ..optimal.receding import build_horizon_ocp
 from ..problem import Setup
 from ..problem.mpc_schema import Mpc
 from ..transcription import OCPResult, Transcription
 from ..transcription.layout import shift_intervals
 from .contract import StepRecord
 from .estimator import Estimate
-from .ocp import build_mpc_ocp, initial_guess
 from .reference import Reference
 
 
@@ -66,9 +67,11 @@ class MpcController:
     ):
         self.setup, self.settings, self.reference = setup, settings, reference
         self.model = setup.model
-        ocp, method, self.grid = build_mpc_ocp(
-            setup, settings, horizon, reference.track_frequencies
-        )
+        self.grid = build_horizon_ocp(
+            setup, settings, horizon, "ipopt", reference.track_frequencies,
+            sway_reference=reference.sway is not None,
+        )  # fmt: skip
+        ocp, method = self.grid.ocp, self.grid.method
         options = {"max_iter": int(settings.max_iter), "tol": 1e-6, "acceptable_tol": 1e-4}
         self.transcription = Transcription(
             ocp,
@@ -90,6 +93,8 @@ class MpcController:
     def parameters(self, t: float, est: Estimate) -> np.ndarray:
         """The OCP's ``P`` for the estimate at time ``t``."""
         knots = self.reference.knots(t, self._offsets)
+        if self.grid.sway_reference:
+            knots = np.vstack([knots, self.reference.sway_knots(t, self._offsets)])
         return self.grid.parameters(est.p, est.X, est.d, knots)
 
     def start(self, estimate: Estimate) -> None:
@@ -104,7 +109,7 @@ class MpcController:
         P = self.parameters(t, est)
         self._previous = self.plan
         if self._warm is None:
-            guess = initial_guess(self.grid, est.X, self.model.coordinates(est.p))
+            guess = self.grid.initial_guess(est.X, self.model.coordinates(est.p))
             sol = self.transcription.solve(P, guess=guess)
         else:
             shifts = int(math.floor((t - self._warm.t0) / self.grid.h + 1e-9))

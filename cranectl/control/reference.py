@@ -1,6 +1,6 @@
 """What the MPC tracks: the open-loop optimal motion, an operator's joystick, or a hold.
 
-A :class:`Reference` gives the four signals of :data:`cranectl.control.ocp.REFERENCES`
+A :class:`Reference` gives the four signals of :data:`cranectl.optimal.horizon.TRACKED`
 (column speed φ̇ [rad/s], lowering speed u̇ [m/s], converter references f₁, f₂ [Hz]) at any
 time, so the controller can fill the horizon's knots.
 """

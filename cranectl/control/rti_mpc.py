@@ -17,17 +17,18 @@ fallback); a step that overran the sample time (``realtime``) is rejected the sa
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
-from ..problem import Setup
+from ..optimal.receding import build_horizon_ocp
+from ..problem import Setup, bind
 from ..problem.mpc_schema import Mpc
-from ..transcription import Guess, RealTimeIteration
+from ..transcription import RealTimeIteration
 from .contract import StepRecord
 from .estimator import Estimate
 from .reference import Reference
-from .rti_ocp import build_rti_ocp
 from .steady import SteadyMotion
 
 
@@ -49,12 +50,16 @@ class RtiController:
     def __init__(self, setup: Setup, model, settings: Mpc, reference: Reference,
                  horizon: float, fail_steps: frozenset[int] = frozenset()):  # fmt: skip
         self.setup, self.model, self.reference = setup, model, reference
-        ocp, method, lsq, self.layout = build_rti_ocp(
-            setup, model, settings, horizon, reference.track_frequencies, sway_reference=True
-        )
+        self.layout = build_horizon_ocp(
+            bind(setup.problem, model=model.kind), settings, horizon, "rti",
+            reference.track_frequencies, sway_reference=True,
+        )  # fmt: skip
         self.steady = SteadyMotion(model)
         self._shift_nominal: np.ndarray | None = None
-        self.rti = RealTimeIteration(ocp, method, lsq, compile=bool(settings.compile))
+        # The initial-value embedding: the feedback fixes the first state, not a row.
+        ocp = dataclasses.replace(self.layout.ocp, initial=None)
+        lsq = self.layout.statement.least_squares
+        self.rti = RealTimeIteration(ocp, self.layout.method, lsq, compile=bool(settings.compile))
         self.fail_steps = fail_steps
         self._offsets = np.linspace(0.0, self.layout.horizon, self.layout.N + 1)
         self._k = 0
@@ -64,7 +69,8 @@ class RtiController:
     def parameters(self, t: float, est: Estimate) -> np.ndarray:
         """``P`` at time ``t`` for the estimate's disturbance and parameters."""
         knots = self.reference.knots(t, self._offsets)
-        return self.layout.pack(est.p, est.d, np.vstack([knots, self._sway_knots(t, est)]))
+        sway = self._sway_knots(t, est)
+        return self.layout.parameters(est.p, est.X, est.d, np.vstack([knots, sway]))
 
     def _sway_knots(self, t: float, est: Estimate) -> np.ndarray:
         """The sway to hold the load at, ``(ν_r, ν_t, ν̇_r, ν̇_t)`` per knot: the model's own
@@ -88,10 +94,8 @@ class RtiController:
 
     def start(self, est: Estimate, iterations: int = 10) -> None:
         """A cold start at the first estimate: the constant guess, iterated to convergence."""
-        Y0 = np.append(est.X, 0.0)
-        t = self._offsets
-        x = np.vstack([np.tile(Y0[:-1, None], (1, t.size)), t])
-        self.rti.initialise(Guess(x=x, u=np.zeros((3, self.layout.N))))
+        Y0 = np.append(est.X, 0.0)  # the clock starts at 0
+        self.rti.initialise(self.layout.initial_guess(est.X, self.model.coordinates(est.p)))
         P = self.parameters(0.0, est)
         for _ in range(iterations):
             step = self.rti.step(Y0, P)

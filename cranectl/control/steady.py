@@ -64,9 +64,9 @@ class SteadyMotion:
 
     def relative(self, X: np.ndarray) -> np.ndarray:
         """``e`` of a control state with references ``X = (x, f)``."""
-        s = self.model.state(X[: self.model.nx])
-        return np.array([s.alpha - s.phi, s.psi - s.phi, s.x, s.phi_dot, s.psi_dot, s.x_dot,
-                         *X[self.model.nx :]])  # fmt: skip
+        x, f = self.model.split(X)
+        s = self.model.state(x)
+        return np.array([s.alpha - s.phi, s.psi - s.phi, s.x, s.phi_dot, s.psi_dot, s.x_dot, *f])
 
     def target(self, speeds, est: Estimate, restart: bool = False) -> np.ndarray:
         """The steady ``e`` at ``speeds = (Ω, U)`` under the estimate's wind and load."""

@@ -106,6 +106,8 @@ class ReducedModel(NamedLayout):
 
     kind = "control"
     state_names = STATES
+    #: No speed-loop states: the drives are quasi-static V/f (the full model's may have them).
+    drive_state_names: tuple[str, ...] = ()
     state_groups = {"q": STATES[:5], "qd": STATES[5:]}
     input_names = INPUTS
     parameter_names = PARAMETERS
@@ -211,6 +213,12 @@ class IdentityCoordinates:
             k = self.model.index(name)
             s[k] = max(s[k], abs(float(np.asarray(x0)[k])))
         return s
+
+    def defect_scale(self, p: np.ndarray, x0: np.ndarray) -> np.ndarray:
+        """Row scale of implicit defects ``E ẋ = F``: typical ``|E(x₀)| s`` per row (``E``
+        depends on the coordinates only; the references do not enter it)."""
+        E = np.array(self.model.mass_rhs(x0, np.zeros(self.model.nu), p)[0])
+        return np.abs(E) @ self.scale(x0)
 
 
 def _kinematics(x, fs, ps):

@@ -144,7 +144,10 @@ def dynamics(v: Variables, implicit: bool, extra_rates, d=None):
     extra = [ca.SX(r) if not isinstance(r, ca.SX) else r for r in extra_rates]
     n_rest = len(st) - model.nx
     T = ca.jacobian(v.x, v.Y)[:, : model.nx]  # ∂x/∂y, constant
-    mechanical = "qd" in model.states  # q and q̇ among the states: ẏ_q = y_v is kinematics
+    # q and q̇ among the states, one rate per coordinate: ẏ_q = y_v is kinematics (not on
+    # the control model, whose α̇ and u̇ are algebraic).
+    groups = model.state_groups
+    mechanical = "qd" in groups and len(groups["q"]) == len(groups["qd"])
     if implicit:
         M, rhs = (
             model.mass_rhs(v.x, v.f, p) if d is None else model.mass_rhs_disturbed(v.x, v.f, p, d)
@@ -176,17 +179,25 @@ def sway(v: Variables) -> dict:
     return v.model.sway_signals(v.x, v.p, v.f)
 
 
+def signal(v: Variables, name: str) -> ca.SX:
+    """A model state by name, else the model's output of that name: the control model's
+    drive speed ``α̇`` and rope rate ``u̇`` are algebraic in its state and the references."""
+    if name in v.model.states:
+        return v.model.state(v.x)[name]
+    return v.model.output(v.model.outputs(v.x, v.f, v.p))[name]
+
+
 def transmission_rate(v: Variables) -> ca.SX:
     """``α̇ − φ̇ = −Ṁ_el1/C₁``: the rate of the slewing transmission's deflection."""
-    s = v.model.state(v.x)
-    return s.alpha_dot - s.phi_dot
+    return signal(v, "alpha_dot") - signal(v, "phi_dot")
 
 
 def path_rows(v: Variables, lim: Limits):
     """The path rows of :data:`PATH_ROWS` this OCP has: ``(rows, lb, ub, names)``.
 
     The plateau rows need the extra state :data:`PEAK`; the elastic-torque cap only when the
-    file sets one.
+    file sets one. A row the model makes structurally zero is dropped here, the one place
+    (the control model's hoist torque rate: its hoist delivers the static rope torque).
     """
     model, p = v.model, v.p
     tau = model.drive_torques(v.x, v.f, p)
@@ -213,7 +224,7 @@ def path_rows(v: Variables, lim: Limits):
         rows["peak_minus"] = ((-M_el1 - peak) / _TORQUE_0, -np.inf, 0.0)
     if lim.elastic_torque_slew:  # the optional cap, |M_el1| <= M_cap
         rows["elastic_cap"] = (M_el1 / lim.elastic_torque_slew, -1.0, 1.0)
-    keys = [key for key in PATH_ROWS if key in rows]
+    keys = [key for key in PATH_ROWS if key in rows and not ca.SX(rows[key][0]).is_zero()]
     expr = ca.vertcat(*(rows[key][0] for key in keys))
     lb = np.array([rows[key][1] for key in keys])
     ub = np.array([rows[key][2] for key in keys])

@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 
 from ..errors import OCPError, ProblemError
-from ..problem import Problem
+from ..problem import Problem, bind
 from .optimizer import OptimalResult, Optimizer
 
 #: Phase 1's smoothness weight: a regulariser, not a trade-off.
@@ -49,7 +49,7 @@ def shortest_time(
     )  # fmt: skip
     ipopt = {**PHASE_1_IPOPT, **opt.ipopt}
     phase_1 = _with(problem, weights=time_only, residual_sway=bound, ipopt=ipopt)
-    return Optimizer(phase_1, verbose=verbose, compile=compile).solve()
+    return Optimizer(bind(phase_1), verbose=verbose, compile=compile).solve()
 
 
 def minimum_time(
@@ -84,7 +84,7 @@ def minimum_time(
             min_final_time=T_star,
             final_time=T_star * (1 + tolerance),
         )
-        optimizer = Optimizer(second_problem, verbose=verbose, compile=compile)
+        optimizer = Optimizer(bind(second_problem), verbose=verbose, compile=compile)
         result = optimizer.solve()
         measured = result.metrics["residual_sway_rad"]
         rounds.append(

@@ -24,7 +24,7 @@ from ..simulation.trajectory import breakpoint_csv
 from ..transcription import MultipleShooting, OCPResult, Transcription
 from ..transcription.gauss_newton import GaussNewtonSqp, SqpOptions
 from ..transcription.shooting import RK4_REAL_LIMIT, rk4_step_ratio
-from .control_statement import build_control_ocp, largest_eigenvalue
+from .blocks import REFERENCES
 from .polish import polished
 from .resimulation import OptimalResult, resimulate, resimulated
 from .statement import CraneNumbers, CraneOCP, build_crane_ocp
@@ -83,16 +83,18 @@ class Optimizer:
 
     def __init__(
         self,
-        problem: Problem | Setup,
+        setup: Setup,
         verbose: bool = True,
         threads: int | None = None,
         compile: bool = False,
     ):
         start = time.perf_counter()
-        self.setup = problem if isinstance(problem, Setup) else bind(problem)
+        if setup.model.kind != "full":
+            raise ValueError("Optimizer re-simulates on the full model: bind(problem) on it")
+        self.setup = setup
         self.problem, self.compile = self.setup.problem, compile
         self.crane_ocp: CraneOCP = state_ocp(self.setup)
-        self.numbers: CraneNumbers = self.crane_ocp.numbers(self.setup)
+        self.numbers: CraneNumbers = self.crane_ocp.numbers(_statement_setup(self.crane_ocp, setup))
         opt = self.crane_ocp.settings
         solver = nlp_solver(opt)
         ipopt = solver == "ipopt"
@@ -101,7 +103,8 @@ class Optimizer:
         options = options if ipopt else opt.solver_options
         method = self.crane_ocp.method
         if opt.transcription == "multiple_shooting":
-            method = MultipleShooting(N=method.N, substeps=_substeps(self.crane_ocp))
+            substeps = _substeps(self.crane_ocp, self.numbers)
+            method = MultipleShooting(N=method.N, substeps=substeps)
             _check_rk4_steps(self.crane_ocp, self.numbers, method, opt.final_time)
         try:
             if solver == "sqp" and opt.transcription == "multiple_shooting":
@@ -136,7 +139,8 @@ class Optimizer:
         """
         other = problem is not None and problem is not self.problem
         setup = bind(problem) if other else self.setup
-        numbers = self.crane_ocp.numbers(setup) if other else self.numbers
+        cocp = self.crane_ocp
+        numbers = cocp.numbers(_statement_setup(cocp, setup)) if other else self.numbers
         cocp = self.crane_ocp
         if isinstance(warm_start, WarmStart):
             warm_start.check(self.transcription)
@@ -153,25 +157,6 @@ class Optimizer:
         if cocp.ocp_model == "control":
             return polished(setup.problem, result, self.compile)
         return result
-
-    def rti_step(
-        self, previous: OCPResult, state: np.ndarray | None = None, shift: bool = True
-    ) -> OCPResult:
-        """One real-time iteration from ``previous`` (``optimal.solver: sqp``), no re-simulation.
-
-        ``state``: the measured initial state with the converter references (model
-        coordinates, 14 values) that replaces ``X_init`` in the OCP parameters; ``shift``
-        moves the previous plan one interval earlier (receding horizon). The caller judges
-        the iterate (:attr:`OCPResult.violations`); see
-        :meth:`cranectl.transcription.Transcription.rti_step`.
-        """
-        P = self.numbers.parameters
-        if state is not None:
-            P = self.crane_ocp.fields.replaced(P, X_init=state)
-        try:
-            return self.transcription.rti_step(P, previous, shift=shift)
-        except ValueError as exc:
-            raise ProblemError("optimal.solver", str(exc)) from None
 
 
 def nlp_solver(opt) -> str:
@@ -209,9 +194,26 @@ def _gauss_newton(cocp: CraneOCP, method: MultipleShooting, compile: bool) -> Ga
 
 def state_ocp(setup: Setup) -> CraneOCP:
     """The problem's OCP on the model ``optimal.model`` names (full or control)."""
-    if settings(setup.problem).model == "control":
-        return build_control_ocp(setup)
-    return build_crane_ocp(setup)
+    return build_crane_ocp(_on_model(setup, settings(setup.problem).model))
+
+
+def _on_model(setup: Setup, kind: str) -> Setup:
+    return setup if setup.model.kind == kind else bind(setup.problem, model=kind)
+
+
+def _statement_setup(cocp, setup: Setup) -> Setup:
+    """``setup``'s problem bound to the model the OCP is stated on."""
+    return _on_model(setup, cocp.ocp_model)
+
+
+def largest_eigenvalue(cocp: CraneOCP, numbers: CraneNumbers) -> float:
+    """max |λ| of the control model's Jacobian ``∂f/∂x`` along the OCP's guess [1/s]."""
+    model, X = cocp.model, np.asarray(numbers.guess.x)
+    x, f = (cocp.variables.states.take(X, names) for names in (model.state_names, REFERENCES))
+    p = cocp.fields.get(numbers.parameters, "p")
+    A = np.array(model.jacobian.map(X.shape[1])(x, f, p))
+    A = A.reshape(model.nx, model.nx, -1, order="F")
+    return max(float(np.max(np.abs(np.linalg.eigvals(A[:, :, k])))) for k in range(A.shape[2]))
 
 
 def _model_defaults(cocp: CraneOCP, compile: bool) -> dict:
@@ -230,12 +232,12 @@ def _model_defaults(cocp: CraneOCP, compile: bool) -> dict:
     return {}
 
 
-def _substeps(cocp: CraneOCP) -> int:
+def _substeps(cocp: CraneOCP, numbers: CraneNumbers) -> int:
     """RK4 steps per interval: ``optimal.shooting_substeps``, else chosen from |λ|.
 
     Default on the full model 8 (refused by :func:`_check_rk4_steps`: its stiff modes need
     ~88); on the control model the fewest steps ``δ`` with ``max|λ| δ`` at most half
-    RK4's stability limit along the guess (:func:`.control_statement.largest_eigenvalue`).
+    RK4's stability limit along the guess (:func:`largest_eigenvalue`).
     """
     opt = cocp.settings
     if opt.shooting_substeps is not None:
@@ -243,7 +245,8 @@ def _substeps(cocp: CraneOCP) -> int:
     if cocp.ocp_model != "control":
         return 8
     h = opt.final_time / cocp.method.N
-    return max(1, int(math.ceil(h * largest_eigenvalue(cocp) / (0.5 * RK4_REAL_LIMIT))))
+    lam = largest_eigenvalue(cocp, numbers)
+    return max(1, int(math.ceil(h * lam / (0.5 * RK4_REAL_LIMIT))))
 
 
 def _check_rk4_steps(
@@ -355,7 +358,7 @@ def optimize(
     problem: Problem, verbose: bool = True, warm_start: OCPResult | WarmStart | None = None
 ) -> OptimalResult:
     """Build, solve and re-simulate the problem's OCP (see :class:`Optimizer`)."""
-    return Optimizer(problem, verbose=verbose).solve(warm_start=warm_start)
+    return Optimizer(bind(problem), verbose=verbose).solve(warm_start=warm_start)
 
 
 def _failure_message(cocp: CraneOCP, sol: OCPResult) -> str:

@@ -62,18 +62,23 @@ class Fields:
         return self.pack({**self.unpack(P), **values})
 
 
+#: The end velocities in ``P`` (``end_qd``): the full model's rates, whatever model the OCP
+#: is stated on (the end motion is the full model's, :func:`cranectl.optimal.terminal.end_targets`).
+END_SPEEDS = ("alpha_dot", "beta_dot", "phi_dot", "psi_dot", "x_dot", "u_dot")
+
+
 @functools.lru_cache(maxsize=8)
-def _open_loop(n_p: int, n_X: int, n_qd: int) -> Fields:
+def _open_loop(n_p: int, n_X: int) -> Fields:
     return Fields(
         (
             ("p", n_p),
-            ("X_init", n_X),  # initial state with the converter references
+            ("X_init", n_X),  # initial state (the OCP model's layout) with the references
             ("phi_T", 1),  # target column angle [rad]
             ("u_T", 1),  # target rope length [m]
             ("M_ref", 1),  # the elastic torque the manoeuvre ends with [N m]
             ("end_pos", 4),  # relative positions of the end equilibrium at rope length end_u
             ("end_slope", 4),  # their slope with the rope length [per m]
-            ("end_qd", n_qd),  # end velocities
+            ("end_qd", len(END_SPEEDS)),  # end velocities
             ("end_f", 2),  # end converter references [Hz]
             ("end_u", 1),  # rope length at which end_pos holds [m]
         )
@@ -83,18 +88,9 @@ def _open_loop(n_p: int, n_X: int, n_qd: int) -> Fields:
 def open_loop_fields(model) -> Fields:
     """The open-loop OCP's ``P`` on ``model``: its parameters, its state with the converter
     references, the targets and the end equilibrium."""
-    n_qd = len(model.indices(["qd"]))
-    return _open_loop(model.n_p, model.nx + model.nu, n_qd)
+    return _open_loop(model.n_p, model.nx + model.nu)
 
 
 #: The end-equilibrium fields, in the order :func:`cranectl.optimal.terminal.end_targets`
 #: returns them.
 END_FIELDS = ("end_pos", "end_slope", "end_qd", "end_f", "end_u")
-
-
-def get(P, name: str):
-    """The part ``name`` of an open-loop ``P`` on the full model (its layout does not depend
-    on the model options); numeric or symbolic."""
-    from ..model import ModelOptions, build_model
-
-    return open_loop_fields(build_model(ModelOptions())).get(P, name)

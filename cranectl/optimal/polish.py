@@ -16,9 +16,11 @@ import dataclasses
 import numpy as np
 
 from ..errors import OCPError
+from ..model import Names
 from ..model.reduced import build_reduced_model
 from ..problem import Problem, bind
 from ..transcription import Guess, Transcription
+from .blocks import PEAK, REFERENCES
 from .resimulation import OptimalResult, resimulated
 from .statement import CraneOCP, build_crane_ocp
 from .terminal import settings
@@ -71,9 +73,10 @@ def full_guess(problem: Problem, result: OptimalResult, cocp: CraneOCP, p) -> Gu
     """The control optimum as a guess of the full model's OCP (rope-stretch coordinates)."""
     control = build_reduced_model(problem.model)
     X = np.asarray(result.solution.x_grid)
-    n, nx = X.shape[1], control.nx
-    x_c, rest = X[:nx], X[nx:]  # the control state, then (f1, f2, peak) as in the full OCP
-    f = rest[: control.nu]
-    x_full = np.array(control.to_full.map(n)(x_c, f, p))
+    # The control OCP's state (blocks.variables): the model's, the references, the peak.
+    states = Names((*control.state_names, *REFERENCES, PEAK), None, "control OCP state")
+    x_c, f = states.take(X, control.state_names), states.take(X, REFERENCES)
+    rest = states.take(X, [*REFERENCES, PEAK])  # as in the full OCP
+    x_full = np.array(control.to_full.map(X.shape[1])(x_c, f, p))
     Y = cocp.variables.coords.from_model(np.vstack([x_full, rest]))
     return Guess(x=Y, u=np.asarray(result.solution.u), T=float(result.solution.T))

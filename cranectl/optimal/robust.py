@@ -104,13 +104,13 @@ class RobustOptimizer:
 
     def __init__(
         self,
-        problem: Problem | Setup,
+        setup: Setup,
         verbose: bool = False,
         compile: bool = False,
         nominal: OCPResult | None = None,
     ):
         start = time.perf_counter()
-        self.setup = problem if isinstance(problem, Setup) else bind(problem)
+        self.setup = setup
         self.problem = problem = self.setup.problem
         self.scenarios = scenario_problems(problem)
         setups = [self.setup, *(bind(s) for s in self.scenarios[1:])]

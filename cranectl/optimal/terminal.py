@@ -7,11 +7,11 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..model import CraneModel, Names, equilibrium
-from ..problem import Problem, Setup
+from ..problem import Problem, Setup, bind
 from ..problem.schema import Optimal
 from ..problem.setup import references_for
 from . import blocks
-from .parameters import END_FIELDS
+from .parameters import END_FIELDS, END_SPEEDS
 
 #: What an equilibrium fixes (φ and u are free), the layout of ``end_pos`` in ``P``.
 END_POSITIONS = Names(
@@ -48,6 +48,8 @@ def end_targets(setup: Setup) -> dict[str, np.ndarray]:
     length. The slope makes the end state right for whatever rope length the optimiser
     arrives at.
     """
+    if setup.model.kind != "full":  # the end motion is the full model's, on any OCP model
+        setup = bind(setup.problem)
     problem, model, p = setup.problem, setup.model, setup.p
     opt = settings(problem)
     c = problem.crane
@@ -77,42 +79,55 @@ def end_targets(setup: Setup) -> dict[str, np.ndarray]:
 _DU = 0.5
 
 
-#: Terminal rows every manoeuvre has, in units of typical deviations.
-_CORE_NAMES = (
-    "end: spring deflection alpha - phi [mrad]",
-    "end: rope stretch n u - beta r [mm]",
-    "end: drive speed alpha_dot [0.01 rad/s]",
-    "end: drum speed beta_dot [0.1 rad/s]",
-    "end: column speed phi_dot [0.01 rad/s]",
-    "end: lowering speed u_dot [0.01 m/s]",
-    "end: slewing converter reference f1 [Hz]",
-    "end: hoist converter reference f2 [Hz]",
-)
-#: The load's pendulum conditions of a fixed final time.
-_PENDULUM_NAMES = (
-    "end: load lag psi - phi [mrad]",
-    "end: load radius x [cm]",
-    "end: load slew rate psi_dot [0.01 rad/s]",
-    "end: load radial speed x_dot [0.01 m/s]",
-)
+#: Every end row a crane OCP may have, by key: what it constrains and its unit (a typical
+#: deviation: 1 mrad, 1 mm, 1 cm; 0.01 rad/s, 0.1 rad/s for the drum, 0.01 m/s; 1 Hz). A
+#: model has the rows of its own states: the control model (rigid rope, quasi-static drives)
+#: has no rope stretch and no drive-speed, drum-speed or lowering-speed row.
+END_ROWS = {
+    "spring_deflection": ("end: spring deflection alpha - phi [mrad]", 1e-3),
+    "rope_stretch": ("end: rope stretch n u - beta r [mm]", 1e-3),
+    "alpha_dot": ("end: drive speed alpha_dot [0.01 rad/s]", 0.01),
+    "beta_dot": ("end: drum speed beta_dot [0.1 rad/s]", 0.1),
+    "phi_dot": ("end: column speed phi_dot [0.01 rad/s]", 0.01),
+    "u_dot": ("end: lowering speed u_dot [0.01 m/s]", 0.01),
+    "f1": ("end: slewing converter reference f1 [Hz]", 1.0),
+    "f2": ("end: hoist converter reference f2 [Hz]", 1.0),
+    # The load's pendulum conditions of a fixed final time.
+    "load_lag": ("end: load lag psi - phi [mrad]", 1e-3),
+    "load_radius": ("end: load radius x [cm]", 1e-2),
+    "psi_dot": ("end: load slew rate psi_dot [0.01 rad/s]", 0.01),
+    "x_dot": ("end: load radial speed x_dot [0.01 m/s]", 0.01),
+}
+_PENDULUM = ("load_lag", "load_radius", "psi_dot", "x_dot")
+#: What each position row needs among the model's states.
+_NEEDS = {"rope_stretch": "beta"}
 
 
-#: Units of the end rows: typical deviations (1 mrad, 1 mm, 1 mrad, 1 cm; 0.01 rad/s,
-#: 0.1 rad/s for the drum, 0.01 m/s).
-_POSITION_UNITS = {
-    "spring_deflection": 1e-3,
-    "rope_stretch": 1e-3,
-    "load_lag": 1e-3,
-    "load_radius": 1e-2,
-}
-_SPEED_UNITS = {
-    "alpha_dot": 0.01,
-    "beta_dot": 0.1,
-    "phi_dot": 0.01,
-    "psi_dot": 0.01,
-    "x_dot": 0.01,
-    "u_dot": 0.01,
-}
+def end_positions(model, x, p) -> dict:
+    """The relative positions of :data:`END_POSITIONS` the model has, by name (symbolic)."""
+    s, pv = model.state(x), model.params(p)
+    out = {"spring_deflection": s.alpha - s.phi, "load_lag": s.psi - s.phi, "load_radius": s.x}
+    if "beta" in model.states:
+        out["rope_stretch"] = pv.n * s.u - s.beta * pv.r
+    return out
+
+
+def end_rows(v: blocks.Variables) -> dict:
+    """Every end row of :data:`END_ROWS` the model has, by key, in its unit: the state on
+    the steady motion of :func:`end_targets` (carried to the rope length reached by its
+    slope; the load's radius grows with the rope, ``ẋ_end = (dx/du) u̇``)."""
+    model = v.model
+    s = model.state(v.x)
+    pos_a, slope, qd_end, f_end, u_a = (v.param(name) for name in END_FIELDS)
+    slope_at = END_POSITIONS.view(slope)
+    ref = END_POSITIONS.view(pos_a + slope * (s.u - u_a))
+    # Linear in the state: the conditioning IPOPT needs at the end.
+    rows = {k: value - ref[k] for k, value in end_positions(model, v.x, v.p).items()}
+    end_qd = Names(END_SPEEDS, None, "end velocity").view(qd_end)
+    rows.update({k: s[k] - end_qd[k] for k in END_SPEEDS if k in model.states})
+    rows["x_dot"] = s.x_dot - slope_at.load_radius * blocks.signal(v, "u_dot")
+    rows.update(zip(blocks.REFERENCES, ca.vertsplit(v.f - f_end), strict=True))
+    return {k: rows[k] / END_ROWS[k][1] for k in END_ROWS if k in rows}
 
 
 def terminal_conditions(
@@ -120,10 +135,11 @@ def terminal_conditions(
 ):
     """Terminal conditions, from the model's own accelerations (its equilibrium).
 
-    Fixed final time: the state is *on* the equilibrium manifold — steady motion at the
-    rated frequencies for a start-up (q̈ = 0, α̇ = φ̇ = ψ̇, ẋ = 0, β̇ r = n u̇, f = f_n), rest for
-    braking and cycle (q̇ = 0, q̈ = 0). Free final time: the same without the load's four
-    pendulum conditions, replaced by a bound on the amplitude of the sway it will keep,
+    Fixed final time: the state is *on* the steady motion (:func:`end_rows`) — at the
+    rated frequencies for a start-up (q̈ = 0, α̇ = φ̇ = ψ̇, ẋ = (dx/du) u̇, β̇ r = n u̇,
+    f = f_n), rest for braking and cycle (q̇ = 0, q̈ = 0). Free final time: the same without
+    the load's four pendulum conditions, replaced by a bound on the amplitude of the sway it
+    will keep,
 
         A² = (ẍ² + z x ψ̈²)/(u ω²)² + (ν̇_r² + ν̇_t²)/ω²,   ω² = g/u,
 
@@ -135,23 +151,11 @@ def terminal_conditions(
 
     Returns the Function, its bounds and a name per row (for messages).
     """
-    # Long: the rows by name, each in its unit, then the three kinds of end.
     model = v.model
     s, acc, pv = model.state(v.x), model.state(v.xdot), model.params(v.p)
-    pos_a, slope, qd_end, f_end, u_a = (v.param(name) for name in END_FIELDS)
-    slope_at = END_POSITIONS.view(slope)
-    pos = END_POSITIONS.view(relative_positions(model, v.x, pv.n, pv.r))
-    ref = END_POSITIONS.view(pos_a + slope * (s.u - u_a))
-    # Linear in the state: the conditioning IPOPT needs at the end.
-    dpos = {k: (pos[k] - ref[k]) / unit for k, unit in _POSITION_UNITS.items()}
-    qd_names = Names([model.state_names[i] for i in model.indices(["qd"])], None, "velocity")
-    end_qd = qd_names.view(qd_end)
-    dvel = {k: (s[k] - end_qd[k]) / unit for k, unit in _SPEED_UNITS.items()}
-    # While lowering goes on the steady load radius grows: ẋ_end = (dx/du) u̇.
-    dvel["x_dot"] = (s.x_dot - slope_at.load_radius * s.u_dot) / _SPEED_UNITS["x_dot"]
-    core = [dpos["spring_deflection"], dpos["rope_stretch"]]
-    core += [dvel[k] for k in ("alpha_dot", "beta_dot", "phi_dot", "u_dot")] + [v.f - f_end]
-    names = [*_CORE_NAMES]
+    rows = end_rows(v)
+    keys = [k for k in rows if k not in _PENDULUM]
+    core, names = [rows[k] for k in keys], [END_ROWS[k][0] for k in keys]
     if opt.kind != "startup":
         if opt.target.slew_angle is not None:
             core.append(s.phi - v.param("phi_T"))
@@ -162,11 +166,10 @@ def terminal_conditions(
     core = ca.vertcat(*core)
     args = [v.Y, v.w, v.P, v.Ydot]
     if not (opt.free_final_time or bounded_sway):
-        pendulum = [dpos["load_lag"], dpos["load_radius"], dvel["psi_dot"], dvel["x_dot"]]
-        rows = ca.vertcat(core, *pendulum)
-        zeros = np.zeros(rows.numel())
-        names += _PENDULUM_NAMES
-        return ca.Function("hf", args, [rows]), zeros, zeros, tuple(names)
+        all_rows = ca.vertcat(core, *(rows[k] for k in _PENDULUM))
+        zeros = np.zeros(all_rows.numel())
+        names += [END_ROWS[k][0] for k in _PENDULUM]
+        return ca.Function("hf", args, [all_rows]), zeros, zeros, tuple(names)
     omega_sq = pv.g / s.u
     sig = blocks.sway(v)
     amp_sq = (acc.x_dot**2 + pv.z * s.x * acc.psi_dot**2) / (s.u * omega_sq) ** 2 + (

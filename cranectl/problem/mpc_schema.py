@@ -153,7 +153,7 @@ class Operator:
 
 @dataclass(frozen=True)
 class MpcWeights:
-    """Stage cost of the MPC, each term normalised (see :mod:`cranectl.control.ocp`)."""
+    """Stage cost of the MPC, each term normalised (see :mod:`cranectl.optimal.horizon`)."""
 
     sway_rate: float = _num("-", "(nu_r'^2 + nu_t'^2) / (0.01 rad/s)^2", "nonneg", 1.0)
     sway: float = _num("-", "(nu - nu_steady)^2 / (0.01 rad)^2", "nonneg", 0.1)
@@ -162,7 +162,9 @@ class MpcWeights:
     reference: float = _num("-", "((f - f_ref) / 1 Hz)^2 (tracking the optimal)", "nonneg", 0.1)
     elastic: float = _num("-", "((alpha' - phi') / 0.01 rad/s)^2", "nonneg", 0.1)
     smoothness: float = _num("-", "(f' / 1 Hz/s)^2", "nonneg", 0.01)
-    soft: float = _num("-", "penalty of a softened path row's excess (exact penalty)", default=1e3)
+    soft: float = _num(
+        "-", "penalty rho of a softened row's excess (mpc.soft_penalty)", default=1e3
+    )
 
 
 @dataclass(frozen=True)
@@ -211,8 +213,15 @@ class Mpc:
     t_end: float = _num("s", "closed-loop run time", default=30.0)
     sample_time: float = _num("s", "control sample time", default=0.2)
     horizon: float | None = _num("s", "prediction horizon (none: 1.1 pendulum periods)")
-    intervals: int | float = _num("-", "collocation intervals of the horizon", "positive_int", 25)
+    intervals: int | float = _num(
+        "-", "intervals of the horizon (rti: horizon/intervals = sample_time)", "positive_int", 25
+    )
     degree: int | float = _num("-", "collocation degree (Radau)", "positive_int", 2)
+    soft_penalty: Literal["quadratic", "linear"] = field(
+        default="quadratic",
+        metadata={"doc": "penalty of the softened path rows' slack: 'quadratic' (rho sigma^2, "
+                  "both solvers) or 'linear' (the exact rho sigma; ipopt only)"},
+    )  # fmt: skip
     substeps: int | float = _num("-", "plant output steps per sample", "positive_int", 10)
     max_iter: int | float = _num("-", "IPOPT iterations per step", "positive_int", 30)
     compile: bool = field(default=False, metadata={"doc": "compile the NLP's derivatives to C"})

@@ -1,7 +1,11 @@
-"""``bind(problem)``: the model, its parameters and the initial state, built in one place.
+"""``bind(problem, model=...)``: the model, its parameters and the initial state, built in one
+place.
 
 Every study and command unpacks a problem through :func:`bind` instead of building the
-model, the parameter vector and the initial state itself.
+model, the parameter vector and the initial state itself. ``model`` names the model the
+Setup is on (``"full"``, the default, or ``"control"``, the reduced model of
+:mod:`cranectl.model.reduced`); the initial state is in that model's layout, so no caller
+converts a full-model state by hand.
 """
 
 from __future__ import annotations
@@ -12,8 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ProblemError
 from ..model import CraneModel, build_model, drives, equilibrium
 from ..model.options import ModelOptions
+from ..model.reduced import build_reduced_model
 from .parameters import motor_parameters, parameter_vector
 from .schema import Problem
 
@@ -27,11 +33,13 @@ class Setup:
     problem
         The validated problem.
     model
-        The model for ``problem.model`` (built once per process).
+        The model for ``problem.model`` (built once per process): the full model, or the
+        reduced (control) model (``bind(problem, model="control")``).
     p
-        Numeric model parameters ``p`` (in the order of ``model.parameter_names``).
+        Numeric model parameters ``p`` (in the order of ``model.parameter_names``; the same
+        for both models).
     x0
-        Initial state (nx,) from ``problem.initial``.
+        Initial state from ``problem.initial``, in ``model``'s layout (``model.nx``).
     f0
         Converter references at t = 0 [Hz] (2,): the rated frequencies in steady motion,
         else the references whose Kloss torques hold the elastic torques, ``M_i = −M_el,i``
@@ -46,7 +54,7 @@ class Setup:
 
     @property
     def X_init(self) -> np.ndarray:
-        """Initial state with the converter references, ``(x0, f1(0), f2(0))`` (14,)."""
+        """Initial state with the converter references, ``(x0, f1(0), f2(0))``."""
         return np.concatenate([self.x0, self.f0])
 
     @property
@@ -55,8 +63,26 @@ class Setup:
         return rated_frequencies(self.problem)
 
 
-def bind(problem: Problem) -> Setup:
-    """Build (or fetch from the per-process caches) everything a study needs."""
+#: The models a problem binds to, by :attr:`CraneModel.kind` (``optimal.model``'s values).
+MODELS = ("full", "control")
+
+
+def bind(problem: Problem, model: str = "full") -> Setup:
+    """Build (or fetch from the per-process caches) everything a study needs, on ``model``
+    (:data:`MODELS`): the full model, or the reduced one with the full model's initial state
+    in its layout (:attr:`~cranectl.model.reduced.ReducedModel.from_full`) and the same
+    references."""
+    if model not in MODELS:
+        raise ProblemError("optimal.model", f"is {model!r}; expected one of {MODELS}")
+    full = _bind_full(problem)
+    if model == "full":
+        return full
+    reduced = build_reduced_model(problem.model)
+    x0 = np.asarray(reduced.from_full(full.x0, full.p), dtype=float).ravel()
+    return Setup(problem, reduced, full.p, x0, full.f0)
+
+
+def _bind_full(problem: Problem) -> Setup:
     model = build_model(problem.model)
     p = parameter_vector(problem)
     x0 = initial_state(problem)

@@ -222,6 +222,9 @@ class Simulator:
 def signals_function(model: CraneModel, X, p, drive: str, compensated: bool) -> ca.Function:
     r"""``(X, tau, p) -> y``: every model output (the drive torques among them) at one time.
 
+    Either model: the reduced (control) model's outputs are functions of its state and the
+    supply (its drives are quasi-static), the full model's of its state and the torques.
+
     For the converter drive :math:`\tau = \tau_{Kloss}(x, f_s, p)` with the supply
     :math:`f_s = f_{ref} + \Delta f` (``tau`` input unused); for ideal torque sources
     ``tau`` is the program's. The torques and :attr:`CraneModel.outputs` are one SX
@@ -231,6 +234,9 @@ def signals_function(model: CraneModel, X, p, drive: str, compensated: bool) -> 
     tau_in = ca.SX.sym("tau", len(model.torque_names))
     names = integrated_names(model, drive, compensated)
     x = names.take(X, model.state_names)
+    if model.kind == "control":  # the reduced model's outputs read the supply, not torques
+        y = ca.cse(model.outputs(x, supply_of(model, names, X), p))
+        return ca.Function("signals", [X, tau_in, p], [y], ["X", "tau", "p"], ["y"])
     tau = model.drive_torques(x, supply_of(model, names, X), p) if drive == "converter" else tau_in
     y = ca.cse(model.outputs(x, tau, p))
     return ca.Function("signals", [X, tau_in, p], [y], ["X", "tau", "p"], ["y"])

@@ -1,9 +1,9 @@
 """The control model against the full model, on one program: what ``cranectl check`` reports.
 
-Both models run the same converter references from the same state (the control model's
-by :attr:`~cranectl.model.reduced.ReducedModel.from_full`), each with IDAS; the deviations
-are the largest over the run, the eigenvalues those of the control model's Jacobian at
-every output time.
+Both models run the same converter references from the same state (the control model's by
+:func:`~cranectl.problem.bind` on it), each with IDAS (:class:`~cranectl.simulation.Simulator`
+takes either model); the deviations are the largest over the run, the eigenvalues those of the
+control model's Jacobian at every output time.
 """
 
 from __future__ import annotations
@@ -12,11 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.reduced import build_reduced_model
 from ..problem import Problem, Setup, bind
-from ..simulation import SupplyProgram, simulator_for
+from ..simulation import Simulator, SupplyProgram, simulator_for
 from ..simulation.programs import linear_ramp
-from ..simulation.reduced import ControlSimulator
 from ..transcription.shooting import RK4_REAL_LIMIT
 
 #: Signals compared, with the unit they are reported in (scale from SI).
@@ -63,10 +61,11 @@ class Agreement:
 
 def compare_models(setup: Setup, program: SupplyProgram, grid: np.ndarray, what: str) -> Agreement:
     """Run ``program`` on both models (see the module docstring)."""
-    control = build_reduced_model(setup.problem.model)
     full = simulator_for(setup, grid, slip_compensation=False).run(setup.x0, setup.p, program)
-    xc0 = np.array(control.from_full(setup.x0, setup.p)).ravel()
-    reduced = ControlSimulator(control, grid).run(xc0, setup.p, program)
+    on_control = bind(setup.problem, model="control")
+    control = on_control.model
+    sim = Simulator(control, grid, "idas", 1e-8, 1e-10)
+    reduced = sim.run(on_control.x0, setup.p, program)
     deviation = {n: float(np.max(np.abs(full[n] - reduced[n]))) for n in COMPARED}
     span = {n: float(np.ptp(full[n])) for n in COMPARED}
     states = np.vstack([reduced[n] for n in control.state_names])

@@ -20,10 +20,10 @@ import numpy as np
 
 from ..analysis.metrics import CALM_SWAY, compute_metrics, last_exit_time
 from ..control.loop import ClosedLoop, make_plant, run_closed_loop
-from ..control.ocp import REFERENCES, horizon_of
 from ..control.reference import hold_reference, operator_reference, optimal_reference
 from ..errors import ProblemError
 from ..optimal import Optimizer
+from ..optimal.horizon import TRACKED, check_intervals, horizon_of
 from ..problem import Problem, Setup, bind
 from ..simulation import shapers
 from ..simulation import strategies as registry
@@ -101,7 +101,7 @@ def _operator_baselines(setup: Setup, reference) -> dict:
         setup.model, setup.p, problem.initial.u0, setup.rated_frequencies
     )
     t = np.arange(0, problem.mpc.t_end + 1e-9, 0.01)
-    speeds = dict(zip(REFERENCES, reference.at(t), strict=True))
+    speeds = dict(zip(TRACKED, reference.at(t), strict=True))
     steady, model = setup.model.state(rated.x), setup.model
     f_n, f_0 = model.input(setup.rated_frequencies), model.input(setup.f0)
     f1 = speeds["phi_dot"] / steady.phi_dot * f_n.f1
@@ -129,6 +129,7 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
         raise ProblemError("mpc", "missing: this problem file has no mpc section")
     settings = problem.mpc
     check_events(problem)
+    check_intervals(settings, horizon_of(problem, settings), settings.solver)  # before any solve
     setup = bind(problem)
     T = None
     if settings.track == "optimal":
@@ -227,8 +228,7 @@ def summary(problem: Problem, study: dict) -> dict:
         "problem": problem.name,
         "solver": problem.mpc.solver,
         "sample_time_s": problem.mpc.sample_time,
-        "intervals": int(round(horizon_of(problem, problem.mpc) / problem.mpc.sample_time))
-        if problem.mpc.solver == "rti" else int(problem.mpc.intervals),
+        "intervals": int(problem.mpc.intervals),  # both solvers (rti: checked = T_h/T_s)
         "step_times_s": st.tolist(),
         "step_time_median_s": closed["step_time_median_s"],
         "step_time_p99_s": closed["step_time_p99_s"],

@@ -83,9 +83,9 @@ def run_crane(
 
 def nominal_strategies(problem: Problem, verbose: bool = False):
     """The optimal references and every baseline program for the nominal crane."""
-    result = Optimizer(problem, verbose=verbose).solve()
-    T, grid = result.final_time, result.trajectory.t
     setup = bind(problem)
+    result = Optimizer(setup, verbose=verbose).solve()
+    T, grid = result.final_time, result.trajectory.t
     twin = design_mode(setup, grid, T, compensated=True)  # each shaper on its drive's mode
     built = baseline_strategies(setup, grid, T, design_mode(setup, grid, T), twin)
     strategies = {k: s for k, s in built.items() if s.program is not None}
@@ -93,7 +93,7 @@ def nominal_strategies(problem: Problem, verbose: bool = False):
     optimal = SupplyProgram.from_samples(grid, refs)
     strategies["optimal"] = Strategy("optimal", LABELS["optimal"], optimal, False)
     if problem.optimal.robust is not None:
-        robust = RobustOptimizer(problem, verbose=verbose, nominal=result.solution).solve()
+        robust = RobustOptimizer(setup, verbose=verbose, nominal=result.solution).solve()
         robust = robust.trajectory
         program = SupplyProgram.from_samples(grid, np.vstack([robust["f1"], robust["f2"]]))
         strategies["robust_optimal"] = Strategy(

@@ -49,7 +49,7 @@ import numpy as np
 
 from ...errors import CraneError, OCPError
 from ...optimal import Optimizer, WarmStart
-from ...problem import Problem
+from ...problem import Problem, bind
 from ..engine import ProblemSource, worker_cached
 from .store import FAILED, INFEASIBLE, SOLVED
 
@@ -132,7 +132,7 @@ def shortest_time(
     without showing that (e.g. ``Maximum_Iterations_Exceeded``), from cold as well."""
     screen = worker_cached(
         "screen", source.key,
-        lambda: Optimizer(screen_problem(source.load()), verbose=False, threads=1),
+        lambda: Optimizer(bind(screen_problem(source.load())), verbose=False, threads=1),
         size=_WORKER_OBJECTS,
     )  # fmt: skip
     try:
@@ -266,7 +266,7 @@ def _long_solve(
     base = full_problem if kind == "full" else long_problem
     optimizer = worker_cached(
         kind, source.key,
-        lambda: Optimizer(base(source.load()), verbose=False, threads=1),
+        lambda: Optimizer(bind(base(source.load())), verbose=False, threads=1),
         size=_WORKER_OBJECTS,
     )  # fmt: skip
     result = optimizer.solve(long_problem(problem), warm_start=warm.get("long"))
