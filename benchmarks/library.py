@@ -114,6 +114,7 @@ def warm_cache(args) -> str:
     """Build the fast path's optimiser of each manoeuvre once (loads the compiled Functions,
     compiling them on a miss): what a user's first library run would pay, untimed here."""
     from cranectl.optimal import Optimizer
+    from cranectl.problem import bind
     from cranectl.studies.library.build import MODELS, manoeuvre_sources
     from cranectl.studies.library.point import long_problem
 
