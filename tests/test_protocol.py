@@ -104,10 +104,14 @@ def test_compare_binds_once_and_another_crane_rebuilds_nothing(monkeypatch):
     from cranectl.studies.compare import compare
 
     counts = {"bind": 0, "build": 0}
+    problem = paper_problem("optimal.collocation.intervals=30")
+    watched = {"problem": problem}
 
     def counting(name, real):
         def wrapped(*args, **kwargs):
-            counts[name] += 1
+            # Binds of this problem only: the slip-sensitivity rows bind perturbed motors.
+            if name != "bind" or args[0] == watched["problem"]:
+                counts[name] += 1
             return real(*args, **kwargs)
 
         return wrapped
@@ -119,7 +123,6 @@ def test_compare_binds_once_and_another_crane_rebuilds_nothing(monkeypatch):
     monkeypatch.setattr(
         optimizer_module, "build_crane_ocp", counting("build", optimizer_module.build_crane_ocp)
     )
-    problem = paper_problem("optimal.collocation.intervals=30")
     result = compare(problem)
     assert counts == {"bind": 1, "build": 1}
     opt = result.optimal
@@ -133,7 +136,8 @@ def test_compare_binds_once_and_another_crane_rebuilds_nothing(monkeypatch):
 
     optimizer = Optimizer(setup, verbose=False)
     counts.update(bind=0, build=0)
-    heavier = optimizer.solve(paper_problem("optimal.collocation.intervals=30", "crane.m=2600"))
+    watched["problem"] = other = paper_problem("optimal.collocation.intervals=30", "crane.m=2600")
+    heavier = optimizer.solve(other)
     assert counts == {"bind": 1, "build": 0}  # the other crane is bound, nothing is stated
     # It is the heavier crane that was solved: the rope torque at the drum scales with m.
     ratio = (
