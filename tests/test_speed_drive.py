@@ -182,7 +182,7 @@ def test_the_optimal_startup_on_a_speed_drive_ends_calm(speed):
     problem = speed.problem.replace(
         optimal=dataclasses_replace(speed.problem.optimal, intervals=40)
     )
-    result = Optimizer(problem).solve()
+    result = Optimizer(bind(problem)).solve()
     assert result.solution.success
     assert result.metrics["residual_sway_rad"] < 1e-4
     tr = result.trajectory
