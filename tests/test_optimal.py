@@ -44,7 +44,10 @@ def test_startup_reaches_steady_motion_and_the_load_stays_calm(startup):
     hold = tr.t >= T
     assert np.max(np.abs(tr["phi_dot"][hold] - tr.steady["phi_dot"])) < 0.01 * tr.steady["phi_dot"]
     assert np.max(np.abs(tr["u_dot"][hold] - tr.steady["u_dot"])) < 0.01 * tr.steady["u_dot"]
-    assert res.metrics["residual_sway_rad"] <= 1e-3
+    # The end rows aim at the steady motion the reports measure against (the rope paying
+    # out, the Coriolis tilt): the residual is the re-simulation's, 1.8e-7 rad measured here
+    # (5.2e-5 when the end rows held the load's radius).
+    assert res.metrics["residual_sway_rad"] <= 1e-5
     assert np.max(sway_deviation(tr)[hold]) <= 1e-3
     assert res.metrics["calm_time_s"] <= T + 1.0
     assert tr.t[-1] - T >= 2 * 2 * np.pi * np.sqrt(problem.initial.u0 / problem.crane.g)
@@ -118,10 +121,11 @@ def test_warm_re_solve_for_another_load_needs_no_rebuild_and_fewer_iterations():
     ["crane.m=1000", "crane.m=3000", "initial.u0=12", "initial.u0=30", "crane.z=30", "crane.z=50"],
 )
 def test_the_targets_hold_for_other_cranes(override):
-    """Nothing is tuned to the paper's numbers: other loads, ropes and outreaches."""
+    """Nothing is tuned to the paper's numbers: other loads, ropes and outreaches (the end
+    on the true steady motion for each: residual sway <= 1e-5 rad)."""
     problem = _problem("paper_startup", override)
     res = optimize(problem, verbose=False)
-    assert res.metrics["residual_sway_rad"] <= 1e-3
+    assert res.metrics["residual_sway_rad"] <= 1e-5
     assert max(res.deviation.values()) < 0.01
     _commandable(problem, res.trajectory)
 
