@@ -67,10 +67,13 @@ SCREEN_MARGIN = 0.0
 MAX_ITERATIONS = 150
 #: The border band of the fast path: a point no SQP solved whose screened shortest time is
 #: within this fraction below ``T`` is "failed" without the full model's collocation, which
-#: there fails too, at the cost of its iteration limit (measured: the paper's braking at
-#: 1 t, 10 m, screen 14.68 s against T = 15 s: SQP 7 iterations, IPOPT on the control NLP
-#: 1000 iterations and collocation 150, none converged; 271 s of the 3 x 3 grid's 322 s).
-BORDER = 0.05
+#: there fails too, at the cost of its iteration limit. Measured on the paper's braking
+#: (T = 15 s, loaded machine): at 1 t, 10 m the screen's 14.68 s (2 % below T): SQP 7
+#: iterations, IPOPT on the control NLP 1000 and collocation 150, none converged (271 s of
+#: the 3 x 3 grid's 322 s); at 1 t, 15 m 14.05 s (6 % below): collocation failed after 150
+#: iterations, 132 s of a 72-OCP build's 348 s of worker time. The 20-interval screen's own
+#: error is of that order (its minimum is an estimate, see SCREEN_MARGIN).
+BORDER = 0.10
 #: SQP iterations of a control-model solve unless the file says otherwise (the paper's
 #: start-up: 7 cold, its braking 12 from the ramp guess; an infeasible point stops here).
 SQP_MAX_ITERATIONS = 40
