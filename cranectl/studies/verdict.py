@@ -250,10 +250,10 @@ def drive_lines(comp: Comparison, slip: dict) -> list[str]:
     text = (
         f"**The slewing motor's slip** (rotor resistance ±{e:.0%}, a cold against a hot motor): "
         + "; ".join(
-            f"{LABELS[k]} {' / '.join(f'{v * 1e3:.3g}' for v in c['residual_sway_rad'])} mrad"
+            f"{LABELS[k]} {' / '.join(engineering(v * 1e3) for v in c['residual_sway_rad'])} mrad"
             for k, c in slip.items()
         )
-        + f" at {-e:+.0%} / 0 / {e:+.0%}"
+        + f" at {-e:+.0%} / 0 / {e:+.0%}".replace("-", "−")
     )
     shapers = [k for k in slip if spec(k).family != "optimal"]
     beaten = [
