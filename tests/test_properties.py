@@ -70,12 +70,19 @@ def cranes(draw, sway_damping=None, resistance=None, m0_zero=False, span=1.0):
         "n": float(draw(st.integers(1, 12))),
         "M0": 0.0 if m0_zero else around(c["M0"], 2),
     }
-    u0 = around(20.0, 1.5)
+    # Any rope a boom crane can hang (validation refuses longer than 300 m whatever the crane).
+    u0 = min(around(20.0, 1.5), 250.0)
+    # A crane that can move: each motor's largest axis torque i eta M_cr exceeds what it moves
+    # (the slewing resistance; the load's static drum torque), as validation requires.
+    slew, hoist = PAPER_RAW["motors"]["slew"], PAPER_RAW["motors"]["hoist"]
+    assume(values["M0"] < 0.9 * slew["i"] * slew["eta"] * slew["M_cr"])
+    drum = values["m"] * 9.81 * values["r"] / values["n"]
+    assume(drum < 0.9 * hoist["i"] * hoist["eta"] * hoist["M_cr"])
     # Physically valid means the rope is longer than its static stretch.
     assume(values["m"] * 9.81 / (values["n"] * values["C2"]) < 0.5 * values["n"] * u0)
     overrides = [f"crane.{k}={v!r}" for k, v in values.items()] + [f"initial.u0={u0!r}"]
-    # The dynamics hold for any rope under any boom: a boom tip high enough for this rope.
-    overrides.append(f"crane.tip_height={2 * u0!r}")
+    # The dynamics hold for any rope under any boom: no crane.tip_height, so the rope's
+    # length against the boom (at the start and lowered by the end of the run) only warns.
     overrides.append(
         f"model.sway_damping={sway_damping or draw(st.sampled_from(['smooth', 'paper']))}"
     )
