@@ -64,9 +64,11 @@ def test_nominal_point_equals_the_comparison(tmp_path):
     table = json.loads((comp_out / "comparison.json").read_text())["metrics"]
     for key, curve in data["rope_length"].items():
         nominal = curve["residual_sway_rad"][curve["error"].index(0.0)]
-        # The optimal references come back from their samples (rates by differences).
-        rel = 1e-4 if key == "optimal" else 1e-6
-        assert nominal == pytest.approx(table["residual_sway_rad"][key], rel=rel), key
+        # The optimal references come back from their samples (rates by differences): their
+        # residual (~2.5e-7 rad on the steady-motion end rows) agrees to the re-simulation's
+        # accuracy, 1e-8 rad, far below the 0.001 mrad the reports print.
+        rel, tol = (1e-4, 1e-8) if key == "optimal" else (1e-6, 0.0)
+        assert nominal == pytest.approx(table["residual_sway_rad"][key], rel=rel, abs=tol), key
         assert data["mass"][key]["residual_sway_rad"][0] == pytest.approx(nominal, rel=1e-9)
     # Off the nominal rope the optimal commands leave more sway than on it.
     opt = data["rope_length"]["optimal"]["residual_sway_rad"]
