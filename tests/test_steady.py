@@ -58,3 +58,42 @@ def test_the_end_rows_aim_at_the_steady_reference_not_at_a_held_radius():
     held = rows(equilibrium.steady_motion(setup.model, setup.p, u_e, f_end).x)
     assert held["end: load radius x [cm]"] > 0.05  # the spurious damping force's 0.9 mm
     assert held["end: load lag psi - phi [mrad]"] > 5e-3  # the Coriolis tilt left out
+
+
+def test_a_plant_started_on_its_steady_motion_under_wind_reports_no_sway_about_it():
+    """A plant slewing and paying out rope on its own steady motion under a steady 288 N
+    tangential wind (the model's equilibrium with the wind, the rope's lengthening carried
+    in ẋ and ψ̇) stays there: the closed-loop study's sway about the plant's steady motion
+    is ~0. About the calm motion with the lean −F_t/(m g) added (the metric before) it was
+    not: the wind's torque on the column makes the V/f drive slew faster, and the
+    centrifugal radius grows with the speed."""
+    from conftest import ROOT
+
+    from cranectl.control.reference import hold_reference
+    from cranectl.model import equilibrium
+    from cranectl.problem import load_problem
+    from cranectl.simulation.plant import plant_problem, steady_wind
+    from cranectl.simulation.run import with_steady
+    from cranectl.studies.mpc import open_loop, plant_steady
+    from cranectl.studies.mpc_outputs import scenario_metrics
+
+    problem = load_problem(
+        ROOT / "problems" / "mpc_gust.yaml",
+        ["plant.wind.gust_tangential=null", "plant.wind.tangential=288", "mpc.t_end=20"],
+    )
+    true = bind(plant_problem(problem))
+    d = steady_wind(problem.plant.wind)
+    windy, _ = equilibrium.paying_out(true.model, true.p, problem.initial.u0, true.f0, d=d)
+    tr = open_loop(problem, lambda t: np.tile(true.f0[:, None], (1, np.size(t))), windy.x, true)
+    reference = hold_reference(true.model, true.X_init)
+    m = scenario_metrics(problem, plant_steady(tr, problem, true), reference)
+    assert m["residual_radial_sway_rad"] < 5e-6
+    assert m["residual_tangential_sway_rad"] < 5e-6
+    c = true.problem.crane
+    assert m["lean_rad"] == pytest.approx(-288 / (c.m * c.g), rel=0.02)
+    # Not void: the wind speeds the drive up by ~3 %, so about the calm motion (and
+    # −F_t/(m g)) the load that stays on its own steady motion shows > 1 mrad radially.
+    calm = with_steady(tr, true)
+    assert calm.steady["phi_dot"] < 0.98 * true.model.state(windy.x).phi_dot
+    lean_only = tr["nu_r"][tr.t >= 2 * tr.t[-1] / 3] - calm.steady["nu_r"]
+    assert np.max(np.abs(lean_only)) > 1e-3

@@ -110,7 +110,13 @@ def compute_metrics(
 
 
 def sway_deviation(tr: Trajectory) -> np.ndarray:
-    """Distance of ``(ν_r, ν_t)`` from the steady position ``(ν_r_ss, ν_t_ss)`` at each time.
+    """Distance of ``(ν_r, ν_t)`` from the steady position ``(ν_r_ss, ν_t_ss)`` at each time:
+    ``√(Δν_r² + Δν_t²)`` of :func:`sway_components`."""
+    return np.hypot(*sway_components(tr))
+
+
+def sway_components(tr: Trajectory) -> tuple[np.ndarray, np.ndarray]:
+    """``(ν_r − ν_r_ss, ν_t − ν_t_ss)`` at each time, about the steady motion in ``tr.steady``.
 
     ``ν_r_ss`` follows the rope length while the load is still being lowered (to first
     order, from the slope in ``tr.steady``).
@@ -118,7 +124,7 @@ def sway_deviation(tr: Trajectory) -> np.ndarray:
     nu_r_ss = tr.steady.get("nu_r", 0.0)
     if "nu_r_du" in tr.steady:
         nu_r_ss = nu_r_ss + tr.steady["nu_r_du"] * (tr["u"] - tr.steady["u"])
-    return np.hypot(tr["nu_r"] - nu_r_ss, tr["nu_t"] - tr.steady.get("nu_t", 0.0))
+    return tr["nu_r"] - nu_r_ss, tr["nu_t"] - tr.steady.get("nu_t", 0.0)
 
 
 def last_exit_time(t: np.ndarray, inside: np.ndarray) -> float | None:

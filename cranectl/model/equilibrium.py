@@ -72,18 +72,31 @@ def rest(model: CraneModel, p: np.ndarray, u: float) -> SteadyMotion:
 
 
 def steady_motion(
-    model: CraneModel, p: np.ndarray, u: float, f_supply, x_rate: float = 0.0
+    model: CraneModel,
+    p: np.ndarray,
+    u: float,
+    f_supply,
+    x_rate: float = 0.0,
+    d=None,
+    psi_rate: float = 0.0,
 ) -> SteadyMotion:
     """Steady slewing and lowering driven by the motors at supply frequencies ``f_supply``.
 
     Unknowns ``(α, β, ψ, x, Ω, U)`` with ``φ = 0``, ``u`` given and
-    ``q̇ = (Ω, nU/r, Ω, Ω, ẋ, U)`` (and a speed loop's ``ξ, M_c``, whose rates vanish too:
+    ``q̇ = (Ω, nU/r, Ω, Ω + ψ̇_rel, ẋ, U)`` (and a speed loop's ``ξ, M_c``, whose rates vanish too:
     the motor at its reference speed) solve ``q̈ = 0``: drive and column at one speed, the
     transmission carrying the resistance, the load at its centrifugal equilibrium, the drum
     paying out rope at the steady lowering speed. ``x_rate`` is the load's radial speed
     ``ẋ`` [m/s] (0: the load at a fixed radius; while the rope pays out the centrifugal
     radius grows, ``ẋ = (dx/du) U``, and the Coriolis force ``2 m Ω ẋ`` then tilts the rope
-    tangentially, ``ν_t ≈ 2Ωẋ/g``, which ``ψ`` carries).
+    tangentially, ``ν_t ≈ 2Ωẋ/g``, which ``ψ`` carries). ``d``: a steady disturbance
+    (:data:`cranectl.model.wind.DISTURBANCES`: wind on the load ``F_r, F_t`` [N], a column
+    torque [N m]) the motion holds against, through ``f_disturbed`` (None: none): under a
+    tangential wind the load leans by ``ν_t ≈ −F_t/(m g)`` and the column carries ``x F_t``
+    beside ``M0``, so the drive's slip, the slewing speed and with it the centrifugal radius
+    change too. ``psi_rate`` is ``ψ̇_rel = ψ̇ − Ω`` [rad/s] (0: the load at a fixed angle to
+    the column; while the rope of a leaning load pays out, its tangential offset
+    ``u ν_t`` grows, ``ψ̇_rel = (d(ψ − φ)/du) U``).
     """
     pd = dict(zip(model.parameter_names, p, strict=True))
     n_drive = len(model.drive_state_names)
@@ -91,10 +104,13 @@ def steady_motion(
     dummy = ca.SX.sym("dummy")
     omega, U = w[4], w[5]
     q = ca.vertcat(w[0], w[1], 0, w[2], w[3], u)
-    qd = ca.vertcat(omega, pd["n"] * U / pd["r"], omega, omega, float(x_rate), U)
+    qd = ca.vertcat(omega, pd["n"] * U / pd["r"], omega, omega + float(psi_rate), float(x_rate), U)
     x = ca.vertcat(q, qd, w[6:])
     f_supply = np.asarray(f_supply, dtype=float)
-    qdd = model.f(x, f_supply, p)[6:]
+    if d is None:
+        qdd = model.f(x, f_supply, p)[6:]
+    else:
+        qdd = model.f_disturbed(x, f_supply, p, np.asarray(d, dtype=float))[6:]
     residual = ca.Function("r", [w, dummy], [qdd])
     sync1 = pd["omega_01"] * f_supply[0] / pd["f_n1"] / pd["i1"]
     sync2 = pd["omega_02"] * f_supply[1] / pd["f_n2"] / pd["i2"]
@@ -111,7 +127,7 @@ def steady_motion(
 
 
 def paying_out(
-    model: CraneModel, p: np.ndarray, u: float, f_supply, du: float = 0.5
+    model: CraneModel, p: np.ndarray, u: float, f_supply, du: float = 0.5, d=None
 ) -> tuple[SteadyMotion, SteadyMotion | None]:
     r"""The true steady motion at rope length ``u`` while the rope pays out, and at ``u − δu``.
 
@@ -120,7 +136,11 @@ def paying_out(
     that radial speed (``dx/du`` from the radii at ``u`` and ``u − δu`` with ``ẋ = 0``). That
     speed gives the Coriolis tilt ``ν_t ≈ 2Ωẋ/g``, and it removes the spurious rope-damping
     force ``b ν̇_r`` of a load held at a fixed radius while ``u`` grows
-    (``ν̇_r = (ẋ u − (x − z) u̇)/u²`` vanishes with ``x − z ∝ u``).
+    (``ν̇_r = (ẋ u − (x − z) u̇)/u²`` vanishes with ``x − z ∝ u``). ``d``: a steady
+    disturbance, as in :func:`steady_motion` (the plant's steady wind); a load leaning under
+    a tangential wind keeps its lean ``ν_t`` while its tangential offset grows with the rope,
+    so the column-relative angle moves too, ``ψ̇ − Ω = (d(ψ − φ)/du) U``, from the same two
+    solutions (0 without a tangential force: ``ψ = φ``).
 
     The one owner of the steady motion the manoeuvre ends in: the reports' steady reference
     (:func:`cranectl.simulation.steady.steady_reference`) and the OCP's end rows
@@ -129,17 +149,22 @@ def paying_out(
     Returns
     -------
     (at_u, shorter)
-        :class:`SteadyMotion` at ``u`` and at ``u − δu`` (both with the same ``ẋ``);
+        :class:`SteadyMotion` at ``u`` and at ``u − δu`` (both with the same ``ẋ``, ``ψ̇``);
         ``shorter`` is None when the model has no steady motion there.
     """
     u = float(u)
-    st = steady_motion(model, p, u, f_supply)  # raises ProblemError if there is none
+    st = steady_motion(model, p, u, f_supply, d=d)  # raises ProblemError if there is none
     try:
-        shorter = steady_motion(model, p, u - du, f_supply)
+        shorter = steady_motion(model, p, u - du, f_supply, d=d)
     except ProblemError:
         return st, None
     if st.lowering_speed == 0:
         return st, shorter
-    x_rate = (model.state(st.x).x - model.state(shorter.x).x) / du * st.lowering_speed
-    at_u = steady_motion(model, p, u, f_supply, x_rate=x_rate)
-    return at_u, steady_motion(model, p, u - du, f_supply, x_rate=x_rate)
+    a, b = model.state(st.x), model.state(shorter.x)
+    rates = {
+        "x_rate": (a.x - b.x) / du * st.lowering_speed,
+        "psi_rate": ((a.psi - a.phi) - (b.psi - b.phi)) / du * st.lowering_speed,
+        "d": d,
+    }
+    at_u = steady_motion(model, p, u, f_supply, **rates)
+    return at_u, steady_motion(model, p, u - du, f_supply, **rates)

@@ -50,16 +50,25 @@ def gust_force(gust: Gust | None, t: np.ndarray) -> np.ndarray:
     return np.where(inside, 0.5 * gust.peak * (1 - np.cos(2 * np.pi * s)), 0.0)
 
 
+def steady_wind(wind: Wind | None) -> np.ndarray:
+    """``d = (F_r, F_t, 0)``: the constant part of the wind, without its gusts [N, N, N m]."""
+    if wind is None:
+        return np.zeros(3)
+    return np.array([wind.radial, wind.tangential, 0.0])
+
+
 def wind_disturbance(wind: Wind | None) -> Callable[[np.ndarray], np.ndarray]:
-    """``t -> d (3, len(t))``: constant wind plus gusts, no column torque."""
+    """``t -> d (3, len(t))``: constant wind (:func:`steady_wind`) plus gusts, no column
+    torque."""
+    steady = steady_wind(wind)
 
     def d(t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        if wind is None:
-            return np.zeros((3, t.size))
-        F_r = wind.radial + gust_force(wind.gust_radial, t)
-        F_t = wind.tangential + gust_force(wind.gust_tangential, t)
-        return np.vstack([F_r, F_t, np.zeros_like(t)])
+        out = np.tile(steady[:, None], (1, t.size))
+        if wind is not None:
+            out[0] += gust_force(wind.gust_radial, t)
+            out[1] += gust_force(wind.gust_tangential, t)
+        return out
 
     return d
 

@@ -55,10 +55,16 @@ def simulator_for(
     )  # fmt: skip
 
 
-def with_steady(tr: Trajectory, setup: Setup) -> Trajectory:
-    """``tr`` with the model's steady motion at its final rope length and references."""
-    f_end = np.array([tr["f1"][-1], tr["f2"][-1]])
-    return tr.with_steady(steady_reference(setup.model, setup.p, tr["u"][-1], f_end))
+def with_steady(
+    tr: Trajectory, setup: Setup, d: np.ndarray | None = None, f_end: np.ndarray | None = None
+) -> Trajectory:
+    """``tr`` with the model's steady motion at its final rope length and references
+    (``f_end``: other references [Hz], e.g. a closed loop's mean over its last seconds),
+    under the steady disturbance ``d`` (None: calm; see
+    :func:`~.steady.steady_reference`)."""
+    if f_end is None:
+        f_end = np.array([tr["f1"][-1], tr["f2"][-1]])
+    return tr.with_steady(steady_reference(setup.model, setup.p, tr["u"][-1], f_end, d))
 
 
 def run_program(

@@ -18,8 +18,12 @@ STEADY_KEYS = (
 )  # fmt: skip
 
 
-def steady_reference(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) -> dict:
-    """Steady motion at supply frequencies ``f`` and rope length ``u``, if there is one.
+def steady_reference(
+    model: CraneModel, p: np.ndarray, u: float, f: np.ndarray, d: np.ndarray | None = None
+) -> dict:
+    """Steady motion at supply frequencies ``f`` and rope length ``u``, if there is one;
+    ``d``: under the steady disturbance (a plant's steady wind, :data:`model.disturbance`
+    order; None: calm).
 
     Returns the model's outputs in that motion (:data:`STEADY_KEYS`), and the slope
     ``nu_r_du`` of the steady radial sway with the rope length; empty if the model has
@@ -27,11 +31,13 @@ def steady_reference(model: CraneModel, p: np.ndarray, u: float, f: np.ndarray) 
 
     The motion is :func:`cranectl.model.equilibrium.paying_out`: while the rope pays out the
     load's radius grows with it (``ẋ = (dx/du) U``, the Coriolis tilt ``ν_t ≈ 2Ωẋ/g``), the
-    same steady motion the OCP's end rows aim at.
+    same steady motion the OCP's end rows aim at. Under a tangential wind it holds the lean
+    (``ν_t ≈ −F_t/(m g)``) and the slewing speed and centrifugal radius the wind's torque
+    on the column gives the drive.
     """
     du, u = 0.5, float(u)
     try:
-        st, shorter = equilibrium.paying_out(model, p, u, f, du)
+        st, shorter = equilibrium.paying_out(model, p, u, f, du, d=d)
     except ProblemError:
         return {}
     y = np.array(model.outputs(st.x, st.tau, p)).ravel()

@@ -28,10 +28,10 @@ from ..problem import Problem, Setup, bind
 from ..simulation import shapers
 from ..simulation import strategies as registry
 from ..simulation.baselines import baseline_strategies, design_mode
-from ..simulation.plant import plant_problem
+from ..simulation.plant import plant_problem, steady_wind
 from ..simulation.run import output_grid, with_steady
 from ..simulation.trajectory import Trajectory
-from .mpc_outputs import scenario_metrics
+from .mpc_outputs import END_WINDOW_S, scenario_metrics
 
 
 def shaper_keys() -> tuple[str, ...]:
@@ -146,23 +146,34 @@ def run_mpc_study(problem: Problem, progress=lambda text: None, realtime: bool =
     start = time.perf_counter()
     loop = run_closed_loop(setup, reference, realtime=realtime, true=true)
     wall = time.perf_counter() - start
-    trajectories = {"closed_loop": with_steady(loop.trajectory, true)}
+    trajectories = {"closed_loop": plant_steady(loop.trajectory, problem, true)}
     progress("closed loop (lqr) ...")
     lqr = run_closed_loop(setup, reference, solver="lqr", realtime=realtime, true=true)
-    trajectories["lqr"] = with_steady(lqr.trajectory, true)
+    trajectories["lqr"] = plant_steady(lqr.trajectory, problem, true)
     for key, f_of_t in baselines.items():
         progress(f"open loop: {key} ...")
-        trajectories[key] = with_steady(open_loop(problem, f_of_t, true=true), true)
+        trajectories[key] = plant_steady(open_loop(problem, f_of_t, true=true), problem, true)
     m_true = float(true.problem.crane.m)
     metrics = {
-        key: {**compute_metrics(tr, hold_start=T),
-              **scenario_metrics(problem, tr, reference, T, m_true)}
+        key: {**compute_metrics(tr, hold_start=T), **scenario_metrics(problem, tr, reference, T)}
         for key, tr in trajectories.items()
     }  # fmt: skip
     for key, run in (("closed_loop", loop), ("lqr", lqr)):
         metrics[key].update(loop_metrics(run, problem.mpc.sample_time, m_true))
     return {"loop": loop, "lqr_loop": lqr, "trajectories": trajectories, "metrics": metrics,
             "reference": reference, "wall_time_s": wall, "final_time": T}  # fmt: skip
+
+
+def plant_steady(tr: Trajectory, problem: Problem, true: Setup) -> Trajectory:
+    """``tr`` with the plant's own steady motion, the reference of every sway metric: on the
+    true crane, under the steady wind (the lean, and the slewing speed and centrifugal
+    radius the wind's torque on the column gives the drive), at the final rope length and at
+    the references held over the run's last :data:`~.mpc_outputs.END_WINDOW_S` (a closed
+    loop's last sample of a noisy command is not the command it holds)."""
+    last = tr.t >= tr.t[-1] - END_WINDOW_S
+    f_end = np.array([np.mean(tr["f1"][last]), np.mean(tr["f2"][last])])
+    wind = problem.plant.wind if problem.plant else None
+    return with_steady(tr, true, d=steady_wind(wind), f_end=f_end)
 
 
 def check_events(problem: Problem) -> None:

@@ -1,13 +1,16 @@
 """The closed-loop study's numbers, files and figures (the verb is :mod:`cranectl.cli.mpc`).
 
 Scenario metrics (beside :func:`cranectl.analysis.metrics.compute_metrics`), all about the
-plant's steady lean under the steady wind, ``ν_t,lean = −F_t/(m g)`` (true mass), where
-there is one:
+plant's own steady motion in ``tr.steady`` (:func:`cranectl.studies.mpc.plant_steady`: the
+true crane under the steady wind, from the model's equilibrium): its lean
+``ν_t,lean ≈ −F_t/(m g)`` and its centrifugal radius, which the wind's torque on the column
+moves too (the drive slews faster or slower under it):
 
-* ``lean_rad``; ``residual_radial_sway_rad`` and ``residual_tangential_sway_rad``: the
-  components of the residual sway after ``hold_start`` (the planned motion's end; else the
-  run's last third), radial about the steady centrifugal position, tangential about the
-  lean; ``residual_sway_about_lean_rad`` their largest ``√(Δν_r² + Δν_t²)``;
+* ``lean_rad`` (``ν_t`` of that motion); ``residual_radial_sway_rad`` and
+  ``residual_tangential_sway_rad``: the largest components of the residual sway after
+  ``hold_start`` (the planned motion's end; else the run's last third) about that motion
+  (:func:`~cranectl.analysis.metrics.sway_components`: the radial one following the rope
+  length); ``residual_sway_about_lean_rad`` their largest ``√(Δν_r² + Δν_t²)``;
 * ``gust_recovery_s``: after the tangential gust's end, the time until ``|ν_t − ν_t,end|``
   stays ≤ 1e-3 rad (``ν_t,end``: the mean over the run's last 2 s), against
   ``pendulum_period_s``;
@@ -30,28 +33,24 @@ import io
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.metrics import CALM_SWAY, last_exit_time
+from ..analysis.metrics import CALM_SWAY, last_exit_time, sway_components
 from ..problem import Problem
 from ..simulation.trajectory import Trajectory
 
 SPEED_BAND = 0.05
+#: The run's last seconds whose means are its end: the speeds reached, the references the
+#: plant's steady motion is solved at, the gust recovery's end value [s].
+END_WINDOW_S = 2.0
 
 
-def lean(problem: Problem, m: float) -> float:
-    """The plant's steady tangential lean ``−F_t/(m g)`` under the steady wind [rad]."""
-    wind = problem.plant.wind if problem.plant else None
-    return -(wind.tangential if wind else 0.0) / (m * problem.crane.g)
-
-
-def scenario_metrics(problem: Problem, tr: Trajectory, reference, hold_start=None,
-                     m_true: float | None = None) -> dict:  # fmt: skip
-    """The scenario metrics of the module docstring for one trajectory."""
+def scenario_metrics(problem: Problem, tr: Trajectory, reference, hold_start=None) -> dict:
+    """The scenario metrics of the module docstring for one trajectory (``tr.steady``: the
+    plant's steady motion)."""
     t = tr.t
     start = hold_start if hold_start is not None else t[0] + 2 * (t[-1] - t[0]) / 3
     last = t >= start - 1e-12
-    nu_r_ss = tr.steady.get("nu_r", 0.0)
-    nu_lean = lean(problem, m_true or problem.crane.m)
-    d_r, d_t = tr["nu_r"][last] - nu_r_ss, tr["nu_t"][last] - nu_lean
+    nu_lean = float(tr.steady.get("nu_t", 0.0))
+    d_r, d_t = (c[last] for c in sway_components(tr))
     out = {
         "pendulum_period_s": problem.pendulum_period,
         "lean_rad": nu_lean,
@@ -63,7 +62,7 @@ def scenario_metrics(problem: Problem, tr: Trajectory, reference, hold_start=Non
     if wind is not None and wind.gust_tangential is not None:
         end = wind.gust_tangential.start + wind.gust_tangential.duration
         after = t >= end
-        steady = float(np.mean(tr["nu_t"][t >= t[-1] - 2.0]))
+        steady = float(np.mean(tr["nu_t"][t >= t[-1] - END_WINDOW_S]))
         calm = last_exit_time(t[after], np.abs(tr["nu_t"][after] - steady) <= CALM_SWAY)
         out["gust_end_s"] = end
         out["gust_recovery_s"] = None if calm is None else calm - end
@@ -75,7 +74,7 @@ def scenario_metrics(problem: Problem, tr: Trajectory, reference, hold_start=Non
 
 def _speed_tracking(tr: Trajectory, reference) -> dict:
     """The speeds reached at the end against the last ones asked (module docstring)."""
-    end = tr.t >= tr.t[-1] - 2.0
+    end = tr.t >= tr.t[-1] - END_WINDOW_S
     out = {}
     for key, row, signal, unit in (("speed", 0, "phi_dot", "rad_s"),
                                    ("hoist_speed", 1, "u_dot", "m_s")):  # fmt: skip
