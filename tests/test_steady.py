@@ -61,12 +61,12 @@ def test_the_end_rows_aim_at_the_steady_reference_not_at_a_held_radius():
 
 
 def test_a_plant_started_on_its_steady_motion_under_wind_reports_no_sway_about_it():
-    """A plant slewing and paying out rope on its own steady motion under a steady 288 N
-    tangential wind (the model's equilibrium with the wind, the rope's lengthening carried
-    in ẋ and ψ̇) stays there: the closed-loop study's sway about the plant's steady motion
-    is ~0. About the calm motion with the lean −F_t/(m g) added (the metric before) it was
-    not: the wind's torque on the column makes the V/f drive slew faster, and the
-    centrifugal radius grows with the speed."""
+    """A plant slewing and paying out rope on its own steady motion under a settled 288 N
+    tangential wind (``plant.wind.settled``: the model's equilibrium with the wind, the
+    rope's lengthening carried in ẋ and ψ̇) stays there: the closed-loop study's sway about
+    the plant's steady motion is ~0. About the calm motion with the lean −F_t/(m g) added
+    (the metric before) it was not: the wind's torque on the column makes the V/f drive
+    slew faster, and the centrifugal radius grows with the speed."""
     from conftest import ROOT
 
     from cranectl.control.reference import hold_reference
@@ -79,12 +79,15 @@ def test_a_plant_started_on_its_steady_motion_under_wind_reports_no_sway_about_i
 
     problem = load_problem(
         ROOT / "problems" / "mpc_gust.yaml",
-        ["plant.wind.gust_tangential=null", "plant.wind.tangential=288", "mpc.t_end=20"],
-    )
+        ["plant.wind.gust_tangential=null", "plant.wind.tangential=288", "mpc.t_end=20",
+         "plant.wind.settled=true"],
+    )  # fmt: skip
     true = bind(plant_problem(problem))
     d = steady_wind(problem.plant.wind)
     windy, _ = equilibrium.paying_out(true.model, true.p, problem.initial.u0, true.f0, d=d)
-    tr = open_loop(problem, lambda t: np.tile(true.f0[:, None], (1, np.size(t))), windy.x, true)
+    tr = open_loop(problem, lambda t: np.tile(true.f0[:, None], (1, np.size(t))), true=true)
+    y0 = true.model.output(np.array(true.model.outputs(windy.x, windy.tau, true.p)).ravel())
+    assert tr["nu_t"][0] == pytest.approx(float(y0.nu_t), abs=1e-9)  # it starts leaning
     reference = hold_reference(true.model, true.X_init)
     m = scenario_metrics(problem, plant_steady(tr, problem, true), reference)
     assert m["residual_radial_sway_rad"] < 5e-6
@@ -97,3 +100,15 @@ def test_a_plant_started_on_its_steady_motion_under_wind_reports_no_sway_about_i
     assert calm.steady["phi_dot"] < 0.98 * true.model.state(windy.x).phi_dot
     lean_only = tr["nu_r"][tr.t >= 2 * tr.t[-1] / 3] - calm.steady["nu_r"]
     assert np.max(np.abs(lean_only)) > 1e-3
+
+
+def test_a_settled_wind_needs_a_steady_motion_to_settle_on():
+    from conftest import ROOT
+
+    from cranectl.errors import ProblemError
+    from cranectl.problem import load_problem
+    from cranectl.studies.mpc import check_events
+
+    problem = load_problem(ROOT / "problems" / "mpc_sidewind.yaml", ["plant.wind.settled=true"])
+    with pytest.raises(ProblemError, match=r"plant\.wind\.settled.*initial\.state 'paper'"):
+        check_events(problem)

@@ -21,10 +21,12 @@ from functools import partial
 
 import numpy as np
 
+from ..errors import ProblemError
+from ..model import equilibrium
 from ..model.reduced import build_reduced_model
 from ..optimal.horizon import horizon_of
 from ..problem import Problem, Setup, bind
-from ..simulation.plant import Plant, plant_problem, wind_disturbance
+from ..simulation.plant import Plant, plant_problem, steady_wind, wind_disturbance
 from ..simulation.sensing import SensorNoise, measurement_function
 from ..simulation.trajectory import Trajectory
 from .contract import Controller, StepRecord
@@ -93,7 +95,31 @@ def make_plant(
         true.model, true.p, problem.mpc.sample_time, substeps, wind_disturbance(wind),
         s.method, s.rtol, s.atol,
     )  # fmt: skip
-    return plant, true.x0
+    return plant, settled_start(problem, true)
+
+
+def check_settled(problem: Problem) -> None:
+    """A settled wind needs a steady initial motion to settle on (``plant.wind.settled``)."""
+    wind = problem.plant.wind if problem.plant else None
+    if wind is not None and wind.settled and problem.initial.state != "steady":
+        raise ProblemError(
+            "plant.wind.settled",
+            f"is true with initial.state {problem.initial.state!r}: a settled wind starts "
+            "the plant on its steady motion under the wind; expected initial.state: steady",
+        )  # fmt: skip
+
+
+def settled_start(problem: Problem, true: Setup) -> np.ndarray:
+    """The plant's initial state: its own steady motion under the steady wind where the wind
+    has settled (``plant.wind.settled``, :func:`~cranectl.model.equilibrium.paying_out`
+    with the wind), else the problem's (the wind starts at t = 0)."""
+    wind = problem.plant.wind if problem.plant else None
+    if wind is None or not wind.settled:
+        return true.x0
+    check_settled(problem)
+    u0 = problem.initial.u0
+    motion, _ = equilibrium.paying_out(true.model, true.p, u0, true.f0, d=steady_wind(wind))
+    return motion.x
 
 
 def build_controller(solver: str, ctrl: Setup, model, reference: Reference, horizon: float,

@@ -97,6 +97,14 @@ class Wind:
 
     radial: float = _num("N", "constant radial force", None, 0.0)
     tangential: float = _num("N", "constant tangential force", None, 0.0)
+    settled: bool = field(
+        default=False,
+        metadata={
+            "doc": "the constant wind has blown since long before the run: with initial.state "
+            "steady the plant starts on its own steady motion under it (leaning, at the speed "
+            "the wind's torque gives the drive); false: it starts with the wind at t = 0"
+        },
+    )
     gust_radial: Gust | None = field(default=None, metadata={"doc": "radial 1-cosine gust"})
     gust_tangential: Gust | None = field(default=None, metadata={"doc": "tangential 1-cosine gust"})
 

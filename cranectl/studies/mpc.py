@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from ..analysis.metrics import CALM_SWAY, compute_metrics, last_exit_time
-from ..control.loop import ClosedLoop, make_plant, run_closed_loop
+from ..control.loop import ClosedLoop, check_settled, make_plant, run_closed_loop
 from ..control.reference import hold_reference, operator_reference, optimal_reference
 from ..errors import ProblemError
 from ..optimal import Optimizer
@@ -177,8 +177,10 @@ def plant_steady(tr: Trajectory, problem: Problem, true: Setup) -> Trajectory:
 
 
 def check_events(problem: Problem) -> None:
-    """An end time that cuts an event short is a bad input (``mpc.t_end``, exit 2)."""
+    """An end time that cuts an event short is a bad input (``mpc.t_end``, exit 2), so is a
+    settled wind without a steady motion to settle on (``plant.wind.settled``)."""
     settings = problem.mpc
+    check_settled(problem)
     wind = problem.plant.wind if problem.plant else None
     events = []
     for name in ("gust_tangential", "gust_radial"):
