@@ -109,6 +109,6 @@ def test_a_settled_wind_needs_a_steady_motion_to_settle_on():
     from cranectl.problem import load_problem
     from cranectl.studies.mpc import check_events
 
-    problem = load_problem(ROOT / "problems" / "mpc_sidewind.yaml", ["plant.wind.settled=true"])
+    problem = load_problem(ROOT / "problems" / "mpc_startup.yaml", ["plant.wind.settled=true"])
     with pytest.raises(ProblemError, match=r"plant\.wind\.settled.*initial\.state 'paper'"):
         check_events(problem)
