@@ -45,6 +45,19 @@ from ..problem import Problem, load_problem, parse_problem, problem_to_dict
 CONNECT_TIMEOUT_S = 20.0
 #: Seconds the local cluster is given to shut down.
 CLOSE_TIMEOUT_S = 10.0
+#: Dask settings of the local cluster (its scheduler, client, nannies and the workers they
+#: start): no statistical profiler sampling the running task's stack every 10 ms (the
+#: dashboard's profile page), event-loop health checks and resource monitors every 1-5 s
+#: instead of every 20-500 ms. On 2 cores every cycle of theirs is taken from the solves.
+#: Measured (loaded machine): idle with 2 workers, the client process 4.4-6.5 -> 1.1 % of a
+#: core and the workers 9.3-9.6 -> 0.9-1.0 % together; a library point's worker CPU 5-10 %
+#: lower.
+LOCAL_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 def fingerprint(problem: Problem) -> str:
@@ -176,6 +189,7 @@ def _interrupt_deferred() -> Iterator[None]:
 @contextlib.contextmanager
 def connect(options: EngineOptions, n_tasks: int) -> Iterator[Any]:
     """A :class:`distributed.Client` on the cluster ``options`` names (see the module)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if options.scheduler:
@@ -199,7 +213,7 @@ def connect(options: EngineOptions, n_tasks: int) -> Iterator[Any]:
     jobs = options.jobs or max(1, min(usable_cpus(), n_tasks))
     if jobs < 1:
         raise ProblemError("--jobs", f"is {jobs}; need at least 1 worker")
-    with _interrupt_deferred():
+    with _interrupt_deferred(), dask.config.set(LOCAL_CONFIG):
         cluster = LocalCluster(
             n_workers=jobs,
             threads_per_worker=1,
@@ -214,7 +228,7 @@ def connect(options: EngineOptions, n_tasks: int) -> Iterator[Any]:
         )
     client = None
     try:
-        with _interrupt_deferred():
+        with _interrupt_deferred(), dask.config.set(LOCAL_CONFIG):
             client = Client(cluster)
         yield client
     finally:
@@ -232,6 +246,8 @@ def run_tasks(
     on_result: Callable[[Hashable, Any], Mapping[Hashable, tuple] | None],
     options: EngineOptions = EngineOptions(),
     announce: Callable[[str], None] | None = None,
+    setup: tuple[Callable[..., Any], tuple] | None = None,
+    prepare: Callable[[], None] | None = None,
 ) -> None:
     """Run ``function(*tasks[key])`` for every key on Dask; ``on_result(key, outcome)`` in
     this process as each finishes (``outcome`` is the return value or a
@@ -241,6 +257,13 @@ def run_tasks(
     whose tasks start from their neighbours' results (the library's warm starts) grows its
     task set as results arrive. On any exception here (Ctrl-C included) the outstanding
     tasks are cancelled and the local cluster is shut down before it propagates.
+
+    ``setup = (f, args)``: ``f(*args)`` once on every worker the cluster has when it is up,
+    before that worker's first task: a worker's one-time start (imports, the objects
+    :func:`worker_cached` keeps), paid by all workers at once instead of by each worker's
+    first tasks; its outcome is not waited for (a setup that fails leaves the work to the
+    tasks). ``prepare()`` runs here right after, while the workers set up (the client's own
+    start: the library creates its store there); the tasks are submitted when it returns.
     """
     from distributed import as_completed
 
@@ -252,6 +275,9 @@ def run_tasks(
         run = uuid.uuid4().hex[:8]  # keys unique on a shared scheduler
         count = itertools.count()
         futures: dict = {}
+        started = [] if setup is None else _set_up(client, run, *setup)
+        if prepare is not None:
+            prepare()
 
         def submit(key: Hashable, args: tuple):
             name = f"{function.__name__}-{run}-{next(count)}"
@@ -268,8 +294,24 @@ def run_tasks(
                 for key, args in (more or {}).items():
                     completed.add(submit(key, args))
         except BaseException:
-            client.cancel(list(futures), force=True)
+            client.cancel([*futures, *started], force=True)
             raise
+
+
+def _set_up(client, run: str, function: Callable[..., Any], args: tuple) -> list:
+    """``function(*args)`` submitted once to each worker of ``client`` (restricted to it)."""
+    workers = list(client.scheduler_info(n_workers=-1)["workers"])
+    return [
+        client.submit(
+            function,
+            *args,
+            key=f"setup-{run}-{k}",
+            workers=[address],
+            allow_other_workers=False,
+            pure=False,
+        )  # fmt: skip
+        for k, address in enumerate(workers)
+    ]
 
 
 def _outcome(future) -> Any:

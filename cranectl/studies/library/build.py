@@ -27,8 +27,18 @@ import numpy as np
 from ...errors import ProblemError
 from ..engine import EngineOptions, ProblemSource, TaskFailure, run_tasks
 from .grid import GridAxis, parse_grid, point_overrides
-from .point import solve_point
-from .store import FAILED, PENDING, STORE, load, open_or_create, summary, write_point
+from .point import solve_point, warm_worker
+from .store import (
+    FAILED,
+    PENDING,
+    STORE,
+    PointWriter,
+    load,
+    open_or_create,
+    open_store,
+    store_shape,
+    summary,
+)
 
 __all__ = ["load", "manoeuvre_sources", "parse_grid", "run_library", "summary"]
 
@@ -94,15 +104,21 @@ def run_library(
     for values in product(*(sorted({a.values[0], a.values[-1]}) for a in axes)):
         for source in sources.values():
             source.load(point_overrides(axes, values))  # grid keys and ends are valid
-    ds = open_or_create(Path(out_dir), sources, axes)
-    status = ds["status"].values
+    out = Path(out_dir)
+    ds = open_store(out, sources, axes)  # a store to resume; a new one is made below
+    shape = store_shape(sources, axes)
+    status = np.full(shape, PENDING, dtype=object) if ds is None else ds["status"].values
     names = list(sources)
     todo = [index for index in np.ndindex(status.shape) if status[index] in (PENDING, FAILED)]
     if progress:
         for index in np.ndindex(status.shape):
             if status[index] not in (PENDING, FAILED):
                 progress({"status": status[index], "reused": True, "total": status.size})
-    store = Path(out_dir) / STORE
+    writer: PointWriter | None = None
+
+    def prepare() -> None:  # the store is made while the workers load their Functions
+        nonlocal writer
+        writer = PointWriter(out / STORE, open_or_create(out, sources, axes))
 
     def task(index: tuple[int, ...], start: tuple | None = None) -> tuple:
         values = [a.values[i] for a, i in zip(axes, index[:-1], strict=True)]
@@ -117,7 +133,7 @@ def run_library(
         if isinstance(outcome, TaskFailure):
             outcome = {"status": FAILED, "reason": outcome.reason}
         optimum = outcome.pop("warm_start", None)  # the point's optima, for its neighbours
-        write_point(store, ds, index, outcome)
+        writer.write(index, outcome)
         if progress:
             progress({**outcome, "manoeuvre": names[index[-1]], "total": status.size})
         if frontier is None:
@@ -127,8 +143,10 @@ def run_library(
 
     first = frontier.seeds() if frontier else todo
     tasks = {index: task(index) for index in first}
-    run_tasks(solve_point, tasks, finished, options or EngineOptions(), announce)
-    return load(store)
+    setup = (warm_worker, (tuple(sources.values()),))
+    options = options or EngineOptions()
+    run_tasks(solve_point, tasks, finished, options, announce, setup=setup, prepare=prepare)
+    return load(out / STORE)  # nothing pending: the store was there
 
 
 #: The long solve's model -> its ``--set`` overrides.

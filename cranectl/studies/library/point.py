@@ -42,6 +42,7 @@ decided by the one cold screen.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 
@@ -133,11 +134,7 @@ def shortest_time(
     neighbour's screen) and ``""``; ``(None, None, "")`` when the solver showed the
     free-time problem infeasible up to ``3 T``; ``(None, None, status)`` when it failed
     without showing that (e.g. ``Maximum_Iterations_Exceeded``), from cold as well."""
-    screen = worker_cached(
-        "screen", source.key,
-        lambda: Optimizer(bind(screen_problem(source.load())), verbose=False, threads=1),
-        size=_WORKER_OBJECTS,
-    )  # fmt: skip
+    screen = _optimizer(source, "screen")
     try:
         result = screen.solve(screen_problem(problem), warm_start=start)
     except OCPError as exc:
@@ -266,12 +263,7 @@ def _long_solve(
 ) -> dict:
     """The long solve of ``problem`` by the worker's optimiser of ``kind`` (``optimizer``:
     the file's model; ``full``: :func:`full_problem`'s collocation)."""
-    base = full_problem if kind == "full" else long_problem
-    optimizer = worker_cached(
-        kind, source.key,
-        lambda: Optimizer(bind(base(source.load())), verbose=False, threads=1),
-        size=_WORKER_OBJECTS,
-    )  # fmt: skip
+    optimizer = _optimizer(source, kind)
     result = optimizer.solve(long_problem(problem), warm_start=warm.get("long"))
     sol, tr = result.solution, result.trajectory
     t = np.asarray(sol.t_grid, dtype=float)
@@ -288,6 +280,31 @@ def _long_solve(
         "path": _path(problem, warm) + (", polished by full collocation" if polished else ""),
         "long_start": start,
     }
+
+
+def _optimizer(source: ProblemSource, kind: str) -> Optimizer:
+    """This worker's optimiser of ``kind`` for ``source``'s problem, built once per process
+    (its compiled Functions loaded from the disk cache): ``optimizer`` the long solve
+    (:func:`long_problem`), ``full`` the fast path's collocation (:func:`full_problem`),
+    ``screen`` the free-time screen (:func:`screen_problem`)."""
+    problem = {"optimizer": long_problem, "full": full_problem, "screen": screen_problem}[kind]
+    return worker_cached(
+        kind, source.key,
+        lambda: Optimizer(bind(problem(source.load())), verbose=False, threads=1),
+        size=_WORKER_OBJECTS,
+    )  # fmt: skip
+
+
+def warm_worker(sources: tuple[ProblemSource, ...]) -> None:
+    """A worker's start (:func:`~..engine.run_tasks`'s ``setup``): the optimiser every point
+    of each manoeuvre begins with, built before the first point instead of by it (the
+    control model's SQP on the fast path; the screen and the collocation on the full
+    model). A build that fails is left to the points, which report it."""
+    for source in sources:
+        fast = source.load().optimal.model == "control"
+        for kind in ("optimizer",) if fast else ("screen", "optimizer"):
+            with contextlib.suppress(CraneError):
+                _optimizer(source, kind)
 
 
 def _path(problem: Problem, warm: dict) -> str:

@@ -10,6 +10,7 @@ store.
 
 from __future__ import annotations
 
+import asyncio
 import hashlib
 import json
 import os
@@ -59,7 +60,7 @@ def template(sources: dict[str, ProblemSource], axes: Sequence[GridAxis]):
     """The empty store: every point ``pending``, every number NaN."""
     import xarray as xr
 
-    shape = tuple(len(a.values) for a in axes) + (len(sources),)
+    shape = store_shape(sources, axes)
     n_knots = max(int(s.load().optimal.collocation.intervals) for s in sources.values()) + 1
     dims = tuple(a.name for a in axes) + ("manoeuvre",)
     knot_dims = (*dims, "breakpoint")
@@ -91,27 +92,21 @@ def template(sources: dict[str, ProblemSource], axes: Sequence[GridAxis]):
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def open_or_create(out_dir: Path, sources: dict[str, ProblemSource], axes: Sequence[GridAxis]):
-    """The store in ``out_dir`` (created atomically if absent), checked to be this library's."""
+def store_shape(sources: dict[str, ProblemSource], axes: Sequence[GridAxis]) -> tuple[int, ...]:
+    """The points of the library: ``(*axis lengths, manoeuvres)``."""
+    return tuple(len(a.values) for a in axes) + (len(sources),)
+
+
+def open_store(out_dir: Path, sources: dict[str, ProblemSource], axes: Sequence[GridAxis]):
+    """The store in ``out_dir``, checked to be this library's; ``None`` when there is none."""
     import xarray as xr
 
     store = Path(out_dir) / STORE
     if Path(out_dir).exists() and not Path(out_dir).is_dir():
         raise ProblemError("--out", f"{out_dir} exists and is not a folder")
     if not store.exists():
-        ds = template(sources, axes)
-        store.parent.mkdir(parents=True, exist_ok=True)
-        tmp = store.with_name(f".{STORE}.{uuid.uuid4().hex[:8]}.partial")
-        chunks = {v: {"chunks": (1,) * ds[v].ndim} for v in ds.data_vars}
-        for v in ds.data_vars:
-            if "breakpoint" in ds[v].dims:
-                chunks[v]["chunks"] = (1,) * (ds[v].ndim - 1) + (ds.sizes["breakpoint"],)
-        try:
-            ds.to_zarr(tmp, mode="w-", encoding=chunks, consolidated=False, zarr_format=3)
-            os.rename(tmp, store)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
-    ds = xr.open_zarr(store, consolidated=False)
+        return None
+    ds = xr.open_zarr(store, consolidated=False, chunks=None)
     if ds.attrs.get("fingerprint") != library_fingerprint(sources, axes):
         raise ProblemError(
             "--out",
@@ -120,34 +115,74 @@ def open_or_create(out_dir: Path, sources: dict[str, ProblemSource], axes: Seque
     return ds
 
 
-def write_point(store: Path, ds, index: tuple[int, ...], outcome: dict) -> None:
-    """Region write of one (grid point, manoeuvre): its numbers, then its status."""
-    import xarray as xr
+def open_or_create(out_dir: Path, sources: dict[str, ProblemSource], axes: Sequence[GridAxis]):
+    """The store in ``out_dir`` (created atomically if absent), checked to be this library's."""
+    ds = open_store(out_dir, sources, axes)
+    if ds is not None:
+        return ds
+    store = Path(out_dir) / STORE
+    ds = template(sources, axes)
+    store.parent.mkdir(parents=True, exist_ok=True)
+    tmp = store.with_name(f".{STORE}.{uuid.uuid4().hex[:8]}.partial")
+    chunks = {v: {"chunks": (1,) * ds[v].ndim} for v in ds.data_vars}
+    for v in ds.data_vars:
+        if "breakpoint" in ds[v].dims:
+            chunks[v]["chunks"] = (1,) * (ds[v].ndim - 1) + (ds.sizes["breakpoint"],)
+    try:
+        ds.to_zarr(tmp, mode="w-", encoding=chunks, consolidated=False, zarr_format=3)
+        os.rename(tmp, store)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return open_store(out_dir, sources, axes)
 
-    dims = ds["status"].dims
-    region = {d: slice(i, i + 1) for d, i in zip(dims, index, strict=True)}
-    one = (1,) * len(dims)
-    n_knots = ds.sizes["breakpoint"]
-    knots = np.full((3, n_knots), np.nan)
-    if outcome["status"] == SOLVED:
-        k = len(outcome["t"])
-        knots[0, :k], knots[1:, :k] = outcome["t"], outcome["f"]
-    metrics = outcome.get("metrics", {})
-    data = {
-        name: (
-            (*dims, "breakpoint"),
-            row.reshape(*one, n_knots),
-        )
-        for name, row in zip(("t", "f1", "f2"), knots, strict=True)
-    }
-    for name, (dtype, fill, _) in POINT_FIELDS.items():
-        data[name] = (dims, np.full(one, outcome.get(name, fill), dtype=dtype))
-    for name in DEFINITIONS:
-        value = metrics.get(name)
-        data[name] = (dims, np.full(one, np.nan if value is None else float(value)))
-    xr.Dataset(data).to_zarr(store, region=region, consolidated=False)
-    status = np.full(one, outcome["status"], dtype=object)
-    xr.Dataset({"status": (dims, status)}).to_zarr(store, region=region, consolidated=False)
+
+class PointWriter:
+    """Point writes into a store created by :func:`open_or_create`: each (grid point,
+    manoeuvre) as region writes of its numbers, then of its ``status`` (the commit mark).
+
+    The Zarr arrays are opened once per build and a point's numbers written concurrently
+    through Zarr's asynchronous arrays (one event-loop run per point), not through an xarray
+    dataset per point: the writes run in the client, beside the scheduler, on the cores the
+    workers solve on. Measured on the 72-OCP store (loaded machine, CPU per point):
+    ``xarray.to_zarr(region=...)`` 0.19 s wall, one synchronous Zarr write per array
+    0.085 s CPU, concurrent 0.043 s CPU.
+    """
+
+    def __init__(self, store: Path, ds):
+        import zarr
+
+        self.n_knots = ds.sizes["breakpoint"]
+        group = zarr.open_group(Path(store), mode="r+", zarr_format=3)
+        names = ("t", "f1", "f2", *POINT_FIELDS, *DEFINITIONS, "status")
+        self.arrays = {name: group[name] for name in names}
+
+    def write(self, index: tuple[int, ...], outcome: dict) -> None:
+        """Write one point: its knots, fields and metrics, then its status."""
+        knots = np.full((3, self.n_knots), np.nan)
+        if outcome["status"] == SOLVED:
+            k = len(outcome["t"])
+            knots[0, :k], knots[1:, :k] = outcome["t"], outcome["f"]
+        row = (*index, slice(None))
+        numbers = [(name, row, knots[k]) for k, name in enumerate(("t", "f1", "f2"))]
+        for name, (dtype, fill, _) in POINT_FIELDS.items():
+            numbers.append((name, index, np.asarray(outcome.get(name, fill), dtype=dtype)))
+        metrics = outcome.get("metrics", {})
+        for name in DEFINITIONS:
+            value = metrics.get(name)
+            numbers.append((name, index, np.nan if value is None else float(value)))
+        status = [("status", index, np.asarray(outcome["status"], dtype=object))]
+        try:
+            asyncio.get_running_loop()
+        except RuntimeError:  # no event loop in this thread (the CLI): one run per point
+            asyncio.run(self._write_async(numbers, status))
+            return
+        for name, where, value in [*numbers, *status]:  # inside a running loop (a notebook)
+            self.arrays[name][where] = value
+
+    async def _write_async(self, numbers: list, status: list) -> None:
+        await asyncio.gather(*(self.arrays[n].async_array.setitem(w, v) for n, w, v in numbers))
+        for name, where, value in status:  # after the numbers: the commit mark
+            await self.arrays[name].async_array.setitem(where, value)
 
 
 def load(path: str | Path):
@@ -158,7 +193,9 @@ def load(path: str | Path):
     store = store if store.suffix == ".zarr" else store / STORE
     if not (store / "zarr.json").is_file():
         raise ProblemError("library", f"{store} is not a cranectl library (no zarr.json)")
-    with xr.open_zarr(store, consolidated=False) as ds:
+    # chunks=None: read by Zarr into numpy, not through a dask graph of one task per chunk
+    # (one chunk per point and variable: 10.4 s against 1.7 s for the 72-OCP store, loaded).
+    with xr.open_zarr(store, consolidated=False, chunks=None) as ds:
         return ds.load()
 
 
