@@ -2,7 +2,7 @@
 scheduler with two worker processes, against one ``cranectl optimize`` in the same run.
 
 ``python -m benchmarks.library [--grid KEY=SPEC ...] [--jobs 1 2 2 1] [--scheduler]
-[--cold] [--set KEY=VALUE ...] [--keep DIR]``
+[--cold] [--set KEY=VALUE ...] [--keep DIR] [--border] [--timeline]``
 
 In the order given (default ``1 2 2 1``: each worker count once before and once after the
 other, so a drift of the machine's load shows as a difference between the two runs of the
@@ -24,7 +24,13 @@ code 0 and the worst off-grid residual); and with ``--border`` the 3 x 3 border 
 (``crane.m=1000:4000:3 initial.u0=10:35:3``) built with 1 and with 2 workers, compared the
 same way. Before anything is timed, the fast path's compiled Functions are loaded (or
 compiled, once per machine and statement: that time is printed apart, untimed).
-Progress on stderr, the Markdown tables on stdout.
+With ``--timeline`` each build also says where its wall time
+went: the serial part before the first point (the cluster's start, the workers' setup, the
+store) and after the last (closing the cluster, reading the store), per worker its setup's
+span, points, busy time, idle time between its first and last point and the CPU of its
+points, and the client process's CPU (scheduler, writes, its main thread apart): on 2
+cores the client's CPU is taken from the workers. Progress on stderr, the Markdown tables
+on stdout.
 
 The issue's whole check in one run::
 
@@ -127,17 +133,85 @@ def warm_cache(args) -> str:
     return "; ".join(out)
 
 
+def timed_point(*args) -> dict:
+    """``solve_point`` with where and when it ran (``--timeline``): ``outcome["timeline"]``
+    is (worker pid, start, end [epoch s], CPU time of the worker process [s]); the first
+    point of a worker also carries its setup's span (``outcome["setup"]``)."""
+    from benchmarks import library as here  # one module per worker process, also under -m
+    from cranectl.studies.library.point import solve_point
+
+    t0, c0 = time.time(), time.process_time()
+    out = solve_point(*args)
+    out["timeline"] = (os.getpid(), t0, time.time(), time.process_time() - c0)
+    out["setup"], here._SETUP = getattr(here, "_SETUP", None), None
+    return out
+
+
+def timed_setup(*args) -> None:
+    """``warm_worker`` with its span kept for the worker's first :func:`timed_point`."""
+    from benchmarks import library as here
+    from cranectl.studies.library.point import warm_worker
+
+    t0 = time.time()
+    warm_worker(*args)
+    here._SETUP = (os.getpid(), t0, time.time())
+
+
+@contextlib.contextmanager
+def instrumented(on: bool):
+    """The library's tasks and worker setup replaced by their timed versions (``on``)."""
+    from cranectl.studies.library import build
+
+    saved = build.solve_point, build.warm_worker
+    if on:
+        build.solve_point, build.warm_worker = timed_point, timed_setup
+    try:
+        yield
+    finally:
+        build.solve_point, build.warm_worker = saved
+
+
+def timeline(events: list[dict], start: float, end: float, cpu: tuple[float, float]) -> dict:
+    """Where a build's wall time went: the serial part before the first point and after the
+    last, per worker its setup, points, busy and idle time and CPU, and the client's CPU."""
+    spans = [e["timeline"] for e in events if "timeline" in e]
+    if not spans:
+        return {}
+    workers = {}
+    for pid, t0, t1, c in sorted(spans, key=lambda s: s[1]):
+        w = workers.setdefault(pid, {"points": 0, "busy": 0.0, "cpu": 0.0, "first": t0})
+        w.update(points=w["points"] + 1, busy=w["busy"] + t1 - t0, cpu=w["cpu"] + c, last=t1)
+    for e in events:
+        if e.get("setup"):
+            pid, t0, t1 = e["setup"]
+            workers.setdefault(pid, {})["setup"] = (t0 - start, t1 - start)
+    first = min(s[1] for s in spans)
+    last = max(s[2] for s in spans)
+    return {
+        "before_first_s": first - start, "after_last_s": end - last, "client_cpu_s": cpu[0],
+        "client_main_thread_cpu_s": cpu[1], "workers": workers, "start": start,
+    }  # fmt: skip
+
+
 def build_once(args, label: str, options: EngineOptions, out: Path, grid=None) -> dict:
     """One library build from scratch: wall time, statuses, paths, time per point."""
     load = load_average()
+    events: list[dict] = []
+
+    def progress(entry: dict) -> None:
+        events.append(entry)
+        print(f"  {label}: {entry.get('manoeuvre', '')} {entry.get('status')}"
+              f" {entry.get('path', '')}", file=sys.stderr)  # fmt: skip
+
+    epoch, cpu, main_cpu = time.time(), time.process_time(), time.thread_time()
     start = time.perf_counter()
-    ds = run_library(
-        PAPER, args.set, parse_grid(grid or args.grid), out, options=options,
-        warm=not args.cold, model=args.model,
-        progress=lambda e: print(f"  {label}: {e.get('manoeuvre', '')} {e.get('status')}"
-                                 f" {e.get('path', '')}", file=sys.stderr),
-    )  # fmt: skip
+    with instrumented(args.timeline):
+        ds = run_library(
+            PAPER, args.set, parse_grid(grid or args.grid), out, options=options,
+            warm=not args.cold, model=args.model, progress=progress,
+        )  # fmt: skip
     wall = time.perf_counter() - start
+    cpu = (time.process_time() - cpu, time.thread_time() - main_cpu)
     paths = Counter(str(p).split(", warm")[0] + (", warm" if "warm" in str(p) else "")
                     for p in ds["path"].values.ravel())  # fmt: skip
     per_point = ds["solve_time_s"].values.ravel()
@@ -145,6 +219,7 @@ def build_once(args, label: str, options: EngineOptions, out: Path, grid=None) -
         "label": label, "jobs": options.jobs or 2, "wall_s": wall, "load": load,
         "summary": summary(ds), "paths": dict(paths),
         "median_point_s": float(np.nanmedian(per_point)), "ds": ds, "out": out,
+        "timeline": timeline(events, epoch, epoch + wall, cpu) if args.timeline else {},
     }  # fmt: skip
 
 
@@ -191,6 +266,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--model", default="control", choices=("control", "full"))
     parser.add_argument("--check-samples", type=int, default=6, help="library-check samples")
     parser.add_argument("--border", action="store_true", help="also the 3 x 3 border grid")
+    parser.add_argument(
+        "--timeline", action="store_true", help="where each build's time went (per worker)"
+    )
     args = parser.parse_args(argv)
     args.grid = args.grid or DEFAULT_GRID
     rows, optimize_s, border = [], [], []
@@ -217,6 +295,8 @@ def main(argv: list[str] | None = None) -> None:
                                          grid=BORDER_GRID))  # fmt: skip
         report(args, rows, optimize_s)
         compare(args, rows, border)
+        if args.timeline:
+            report_timeline([*rows, *border])
         if not args.keep:
             shutil.rmtree(tmp, ignore_errors=True)
 
@@ -268,6 +348,28 @@ def compare(args, rows: list[dict], border: list[dict]) -> None:
                 for m, c in r["summary"]["manoeuvres"].items()
             )
             print(f"\n{r['label']}: {r['wall_s']:.1f} s; {counts}")
+
+
+def report_timeline(rows: list[dict]) -> None:
+    """``--timeline``: per build, the serial parts, each worker, the client's CPU (stdout)."""
+    print("\n| build | wall [s] | before the first point [s] | after the last [s] "
+          "| client CPU (main thread) [s] | per worker: setup [s from start], points, busy, "
+          "idle between first and last, CPU of its points [s] |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---|")
+    for r in rows:
+        t = r["timeline"]
+        if not t:
+            continue
+        parts = []
+        for w in t["workers"].values():
+            setup = w.get("setup")
+            span = f"{setup[0]:.1f}-{setup[1]:.1f}" if setup else "-"
+            idle = w["last"] - w["first"] - w["busy"]
+            parts.append(f"setup {span}, {w['points']} points, busy {w['busy']:.1f}, idle "
+                         f"{idle:.1f}, CPU {w['cpu']:.1f}")  # fmt: skip
+        print(f"| {r['label']} | {r['wall_s']:.1f} | {t['before_first_s']:.1f} "
+              f"| {t['after_last_s']:.1f} | {t['client_cpu_s']:.1f} "
+              f"({t['client_main_thread_cpu_s']:.1f}) | {'; '.join(parts)} |")  # fmt: skip
 
 
 BORDER_GRID = ["crane.m=1000:4000:3", "initial.u0=10:35:3"]
