@@ -1,5 +1,6 @@
 """The Dask engine: problems travel as data, a task that kills its worker twice fails (and
-the others finish), the progress bar, and a scheduler that does not answer is bad input."""
+the others finish), a setup runs on every worker before its tasks, the progress bar, and a
+scheduler that does not answer is bad input."""
 
 import io
 import os
@@ -62,6 +63,36 @@ def test_results_may_submit_further_tasks_that_start_from_them():
 
     run_tasks(square_or_die, {0: (1,)}, chained, EngineOptions(jobs=1))
     assert outcomes == {0: 1, 1: 4, 2: 25, 3: 676}
+
+
+def remember_setup(tag: str) -> None:
+    """A worker's setup: its pid kept in the worker cache under ``tag``."""
+    worker_cached("test-setup", tag, os.getpid)
+
+
+def setup_ran_here(tag: str) -> bool:
+    """A task: whether this worker process ran the setup of ``tag`` before it."""
+    return worker_cached("test-setup", tag, lambda: None) == os.getpid()
+
+
+def test_setup_runs_on_every_worker_before_its_tasks_while_the_client_prepares():
+    outcomes, order = {}, []
+    tasks = {k: ("tag",) for k in range(6)}
+
+    def prepare():
+        order.append("prepare")
+
+    def finished(key, value):
+        order.append("result")
+        outcomes[key] = value
+
+    options = EngineOptions(jobs=2)
+    run_tasks(setup_ran_here, tasks, finished, options, setup=(remember_setup, ("tag",)),
+              prepare=prepare)  # fmt: skip
+    assert outcomes == dict.fromkeys(range(6), True)
+    assert order == ["prepare"] + ["result"] * 6
+    run_tasks(setup_ran_here, {0: ("other",)}, outcomes.__setitem__, options)
+    assert outcomes[0] is False  # without the setup, a worker has not run it
 
 
 def test_unreachable_scheduler_is_bad_input_naming_the_option():
