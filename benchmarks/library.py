@@ -153,7 +153,7 @@ def timed_setup(*args) -> None:
     from cranectl.studies.library.point import warm_worker
 
     t0 = time.time()
-    warm_worker(*args)
+    warm_worker(*args)  # sources, rank, size
     here._SETUP = (os.getpid(), t0, time.time())
 
 

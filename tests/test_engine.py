@@ -65,8 +65,9 @@ def test_results_may_submit_further_tasks_that_start_from_them():
     assert outcomes == {0: 1, 1: 4, 2: 25, 3: 676}
 
 
-def remember_setup(tag: str) -> None:
+def remember_setup(tag: str, rank: int, size: int) -> None:
     """A worker's setup: its pid kept in the worker cache under ``tag``."""
+    assert 0 <= rank < size == 2
     worker_cached("test-setup", tag, os.getpid)
 
 

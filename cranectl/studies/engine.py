@@ -258,12 +258,14 @@ def run_tasks(
     task set as results arrive. On any exception here (Ctrl-C included) the outstanding
     tasks are cancelled and the local cluster is shut down before it propagates.
 
-    ``setup = (f, args)``: ``f(*args)`` once on every worker the cluster has when it is up,
-    before that worker's first task: a worker's one-time start (imports, the objects
-    :func:`worker_cached` keeps), paid by all workers at once instead of by each worker's
-    first tasks; its outcome is not waited for (a setup that fails leaves the work to the
-    tasks). ``prepare()`` runs here right after, while the workers set up (the client's own
-    start: the library creates its store there); the tasks are submitted when it returns.
+    ``setup = (f, args)``: ``f(*args, rank, size)`` once on each of the ``size`` workers the
+    cluster has when it is up (``rank`` 0 ... size - 1), before that worker's first task: a
+    worker's one-time start (imports, the objects :func:`worker_cached` keeps), paid by all
+    workers at once instead of by each worker's first tasks, and shared out by ``rank``
+    where each worker need not do all of it first; its outcome is not waited for (a setup
+    that fails leaves the work to the tasks). ``prepare()`` runs here right after, while the
+    workers set up (the client's own start: the library creates its store there); the tasks
+    are submitted when it returns.
     """
     from distributed import as_completed
 
@@ -299,18 +301,21 @@ def run_tasks(
 
 
 def _set_up(client, run: str, function: Callable[..., Any], args: tuple) -> list:
-    """``function(*args)`` submitted once to each worker of ``client`` (restricted to it)."""
+    """``function(*args, rank, size)`` submitted once to each worker of ``client`` (restricted
+    to it), ``rank`` in the scheduler's order of the workers."""
     workers = list(client.scheduler_info(n_workers=-1)["workers"])
     return [
         client.submit(
             function,
             *args,
-            key=f"setup-{run}-{k}",
+            rank,
+            len(workers),
+            key=f"setup-{run}-{rank}",
             workers=[address],
             allow_other_workers=False,
             pure=False,
         )  # fmt: skip
-        for k, address in enumerate(workers)
+        for rank, address in enumerate(workers)
     ]
 
 

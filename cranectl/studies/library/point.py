@@ -295,12 +295,18 @@ def _optimizer(source: ProblemSource, kind: str) -> Optimizer:
     )  # fmt: skip
 
 
-def warm_worker(sources: tuple[ProblemSource, ...]) -> None:
-    """A worker's start (:func:`~..engine.run_tasks`'s ``setup``): the optimiser every point
-    of each manoeuvre begins with, built before the first point instead of by it (the
-    control model's SQP on the fast path; the screen and the collocation on the full
-    model). A build that fails is left to the points, which report it."""
-    for source in sources:
+def warm_worker(sources: tuple[ProblemSource, ...], rank: int = 0, size: int = 1) -> None:
+    """A worker's start (:func:`~..engine.run_tasks`'s ``setup``, worker ``rank`` of
+    ``size``): the optimiser the points of a manoeuvre begin with, built before the first
+    point instead of by it (the control model's SQP on the fast path; the screen and the
+    collocation on the full model). Worker ``rank`` builds those of the manoeuvres ``rank,
+    rank + size, ...`` (one each on as many workers as manoeuvres): the grid starts from one
+    seed per manoeuvre, so each seed can start as soon as one worker has its optimiser, and
+    a worker builds another manoeuvre's with its first point of it (once, in the points'
+    time, which splits over the workers). A build that fails is left to the points, which
+    report it."""
+    mine = sources[rank::size] or sources[rank % len(sources) :: len(sources)]
+    for source in mine:
         fast = source.load().optimal.model == "control"
         for kind in ("optimizer",) if fast else ("screen", "optimizer"):
             with contextlib.suppress(CraneError):
