@@ -49,9 +49,9 @@ CLOSE_TIMEOUT_S = 10.0
 #: start): no statistical profiler sampling the running task's stack every 10 ms (the
 #: dashboard's profile page), event-loop health checks and resource monitors every 1-5 s
 #: instead of every 20-500 ms. On 2 cores every cycle of theirs is taken from the solves.
-#: Measured (loaded machine): idle with 2 workers, the client process 4.4-6.5 -> 1.1 % of a
-#: core and the workers 9.3-9.6 -> 0.9-1.0 % together; a library point's worker CPU 5-10 %
-#: lower.
+#: Measured (loaded machine, scratch psutil readings over 30 s): idle with 2 workers, the
+#: client process 4.4-6.5 -> 1.1 % of a core and the workers 9.3-9.6 -> 0.9-1.0 % together;
+#: a library point's worker CPU 5-10 % lower.
 LOCAL_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
