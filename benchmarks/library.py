@@ -23,7 +23,10 @@ of re-simulated residual sway between points solved in both (targets: none, <= 1
 code 0 and the worst off-grid residual); and with ``--border`` the 3 x 3 border grid
 (``crane.m=1000:4000:3 initial.u0=10:35:3``) built with 1 and with 2 workers, compared the
 same way. Before anything is timed, the fast path's compiled Functions are loaded (or
-compiled, once per machine and statement: that time is printed apart, untimed).
+compiled, once per machine and statement: that time is printed apart, untimed), and a
+one-point store is created and dropped (xarray's and Zarr's imports and first use, which
+one ``cranectl library`` run pays once whatever ``--jobs``: otherwise only the first build
+of the run would pay them).
 With ``--timeline`` each build also says where its wall time
 went: the serial part before the first point (the cluster's start, the workers' setup, the
 store) and after the last (closing the cluster, reading the store), per worker its setup's
@@ -130,7 +133,23 @@ def warm_cache(args) -> str:
         opt = Optimizer(bind(long_problem(source.load())), verbose=False, threads=1)
         hit = getattr(opt.transcription, "compiled_from_cache", None)
         out.append(f"{name} {time.perf_counter() - start:.1f} s (cache hit: {hit})")
-    return "; ".join(out)
+    return "; ".join(out) + f"; the client's store machinery {first_store(args):.1f} s"
+
+
+def first_store(args) -> float:
+    """Create and drop a one-point store: xarray's and Zarr's imports and first use, which a
+    ``cranectl library`` run pays once whatever ``--jobs``, so that in one benchmark process
+    the first build timed does not pay them alone (seconds; untimed in the builds)."""
+    from cranectl.studies.library.build import MODELS, manoeuvre_sources
+    from cranectl.studies.library.store import open_or_create
+
+    start = time.perf_counter()
+    sources = manoeuvre_sources(PAPER, [*args.set, *MODELS[args.model]])
+    axes = parse_grid([f"{key}={spec.split(':')[0]}" for key, spec in
+                       (item.split("=", 1) for item in args.grid)])  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        open_or_create(Path(tmp) / "store", sources, axes).load()
+    return time.perf_counter() - start
 
 
 def timed_point(*args) -> dict:
