@@ -19,23 +19,16 @@ from .layout import Layout
 from .nlp import _path_bounds
 from .result import Rows
 from .rti_qp import LeastSquares, stage_function, terminal_bounds, terminal_function
+from .rti_qp import stage_sizes as rti_stage_sizes
 from .schemes import MultipleShooting
 from .shooting import final_path_rows
 from .statement import OCP, FloatArray
 
 
-def stage_sizes(ocp: OCP, layout: Layout) -> dict:
+def stage_sizes(ocp: OCP, layout: Layout) -> dict[str, list[int]]:
     """HPIPM's stage sizes: stage 0 carries the ``initial`` rows after its path rows."""
-    N = layout.N
-    ng = ocp.path.numel_out(0) if ocp.path is not None else 0
     n_init = ocp.initial.numel_out(0) if ocp.initial is not None else 0
-    ng_N = terminal_bounds(ocp)[0].size
-    return {
-        "N": N,
-        "nx": [layout.nx] * (N + 1),
-        "nu": [layout.nu] * N + [0],
-        "ng": [ng + n_init] + [ng] * (N - 1) + [ng_N],
-    }
+    return rti_stage_sizes(ocp, layout, first_rows=n_init)
 
 
 def row_bounds(ocp: OCP, layout: Layout, sizes: dict) -> tuple[FloatArray, FloatArray, Rows]:

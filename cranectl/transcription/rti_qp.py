@@ -278,8 +278,11 @@ def compiled_qp_function(
     return out, hit
 
 
-def stage_sizes(ocp: OCP, layout: Layout) -> dict[str, list[int]]:
-    """``N``, ``nx``, ``nu``, ``ng`` per stage, as HPIPM's structure options."""
+def stage_sizes(ocp: OCP, layout: Layout, first_rows: int = 0) -> dict[str, list[int]]:
+    """``N``, ``nx``, ``nu``, ``ng`` per stage, as HPIPM's structure options.
+
+    ``first_rows`` more rows at stage 0 (the SQP's ``initial`` rows after its path rows).
+    """
     N = layout.N
     ng = ocp.path.numel_out(0) if ocp.path is not None else 0
     ng_N = terminal_bounds(ocp)[0].size
@@ -287,5 +290,5 @@ def stage_sizes(ocp: OCP, layout: Layout) -> dict[str, list[int]]:
         "N": N,
         "nx": [layout.nx] * (N + 1),
         "nu": [layout.nu] * N + [0],
-        "ng": [ng] * N + [ng_N],
+        "ng": [ng + first_rows] + [ng] * (N - 1) + [ng_N],
     }
