@@ -41,3 +41,12 @@ def test_citation_license_and_changelog():
     assert (ROOT / "LICENSE").read_text().startswith("MIT License")
     changelog = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
     assert "## [Unreleased]" in changelog and f"## [{cranectl.__version__}]" in changelog
+
+
+def test_ci_runs_the_readmes_test_command_verbatim():
+    """`.ci/run` ends with the README's "Test suite" command, character for character."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = readme.split("**Test suite**", 1)[1].split("```bash\n", 1)[1].split("\n```", 1)[0]
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").rstrip("\n").splitlines()
+    assert block.strip() == ci[-1].strip()
+    assert "--runslow" in block and "-n 2" in block
