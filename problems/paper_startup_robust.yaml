@@ -3,12 +3,15 @@
 # slewing motor's critical slip 20 % off. The rope-and-load scenario cranes lie on the
 # diagonal (shorter and lighter, nominal, longer and heavier), the slip ones on an axis;
 # every one of them must end calm under the same commands: the nominal crane on its steady
-# motion, each with a residual sway amplitude of at most 0.3 mrad (the collocation model's
-# estimate; the re-simulated figures are in the report).
+# motion, each with a residual sway amplitude of at most 0.26 mrad (the collocation model's
+# estimate at 20 s), and each scenario crane's column-speed error at 20 s held to what leaves
+# half of that as sway (optimal/terminal.py: its column still settles after 20 s). The bound
+# is what holds the re-simulated residual over slip -20 … +20 % below 0.25 mrad: with 0.3
+# the estimate let 0.27 through at +20 % slip, with 0.27 0.254 (README, robustness).
 extends: paper_startup.yaml
 name: paper_startup_robust
 optimal:
-  residual_sway: 3.0e-4
+  residual_sway: 2.6e-4
   robust:
     rope_length: [-0.2, 0.2]
     mass: [-0.3, 0.3]

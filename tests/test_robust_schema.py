@@ -70,3 +70,45 @@ def test_the_robust_startup_calms_every_scenario_crane():
         sim = simulator_for(setup, tr.t, slip_compensation=False)
         other = run_program(setup, program, tr.t, simulator=sim)
         assert compute_metrics(other, hold_start=T, manoeuvre_end=T)["residual_sway_rad"] <= 1e-3
+
+
+def test_a_scenario_crane_s_column_speed_error_is_a_sway_kick():
+    """A robust scenario crane's end row (√(z x)(φ̇ − Ω_ss)/u)² / ω² ≤ (KICK_SHARE b)²: zero
+    on that crane's own steady motion (its slip's Ω_ss, not the nominal's), growing with
+    the square of a column-speed error; the nominal crane's OCP has no such row."""
+    import numpy as np
+
+    from cranectl.model import equilibrium
+    from cranectl.optimal.statement import build_crane_ocp, numeric_parameters
+    from cranectl.optimal.terminal import KICK_SHARE, end_targets
+    from cranectl.problem import bind
+
+    problem = load_problem(ROBUST)
+    hot = scenario_problems(problem)[-1]  # critical slip +20 %
+    assert hot.motors.slew.s_n > problem.motors.slew.s_n
+    setup = bind(hot)
+    cocp = build_crane_ocp(setup, bounded_sway=True, sway_only=True)
+    names = cocp.row_names["terminal"]
+    kick_row = next(i for i, n in enumerate(names) if "kick" in n)
+    f_end = np.array([hot.motors.slew.f_n, hot.motors.hoist.f_n])
+    u = float(end_targets(setup)["end_u"])
+    end, _ = equilibrium.paying_out(setup.model, setup.p, u, f_end)
+    model, coords = setup.model, cocp.variables.coords
+    xdot = np.array(model.f(end.x, f_end, setup.p)).ravel()
+    P = numeric_parameters(setup, cocp.fields)
+
+    def kick(x):
+        Y = coords.from_model(np.concatenate([x, f_end, [0.0]]))
+        Yd = coords.from_model(np.concatenate([xdot, [0.0, 0.0, 0.0]]))
+        return float(np.array(cocp.ocp.terminal(Y, np.zeros(2), P, Yd)).ravel()[kick_row])
+
+    assert abs(kick(end.x)) < 1e-9
+    s = model.state(end.x)
+    dw = 5e-5  # rad/s
+    x = end.x.copy()
+    x[model.state_names.index("phi_dot")] += dw
+    c = hot.crane
+    expected = (np.sqrt(c.z * s.x) * dw / s.u) ** 2 / (c.g / s.u)
+    assert kick(x) == pytest.approx(expected / (KICK_SHARE * hot.optimal.residual_sway) ** 2, 1e-9)
+    nominal = build_crane_ocp(bind(problem), bounded_sway=True).row_names["terminal"]
+    assert not any("kick" in n for n in nominal)

@@ -11,11 +11,13 @@ converter references (the commands are one and the same; a slip scenario's motor
 crane under them only creeping, :func:`cranectl.problem.setup.under_references`);
 :func:`cranectl.transcription.scenarios.stack_scenarios` shares the reference rates
 among them. The nominal crane must end on its steady motion, and every scenario crane with
-its residual sway amplitude bounded by ``optimal.residual_sway``; the cost is the
-scenarios' mean. Asking the other cranes to be steady at T as well (drive speeds, spring
-deflection) over-constrains the shared commands: measured, IPOPT stalls in restoration or
-at ``max_iter`` from any guess and even at a quarter of the ranges; with the sway bound
-alone the paper's robust start-up solves by continuation (4 warm-started solves). The
+its residual sway amplitude bounded by ``optimal.residual_sway`` and its column-speed
+error at T held to what leaves a share of that as sway after T
+(:func:`~.terminal.terminal_conditions`); the cost is the scenarios' mean. Asking the
+other cranes to be steady at T as well (drive speeds, spring deflection) over-constrains
+the shared commands: measured, IPOPT stalls in restoration or at ``max_iter`` from any
+guess and even at a quarter of the ranges; with the sway bounds alone the paper's robust
+start-up solves by continuation (4 warm-started solves). The
 commands are then re-simulated on the nominal crane (the problem's).
 """
 

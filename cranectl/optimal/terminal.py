@@ -130,6 +130,11 @@ def end_rows(v: blocks.Variables) -> dict:
     return {k: rows[k] / END_ROWS[k][1] for k in END_ROWS if k in rows}
 
 
+#: The share of ``optimal.residual_sway`` a robust scenario crane's column-speed error at T
+#: may leave as sway (:func:`terminal_conditions`).
+KICK_SHARE = 0.5
+
+
 def terminal_conditions(
     opt: Optimal, v: blocks.Variables, bounded_sway: bool = False, sway_only: bool = False
 ):
@@ -147,7 +152,17 @@ def terminal_conditions(
     restoring acceleration (Δν ≈ −ν̈/ω²) and rate. ``bounded_sway`` asks for the bound
     with a fixed final time too; ``sway_only`` keeps the bound alone, without the drive's
     end rows (the other cranes of a robust start-up, which follow the nominal crane's
-    commands and need not be steady at T, only calm).
+    commands and need not be steady at T, only calm). Such a crane's column still moves
+    to its own steady speed Ω_ss after T and carries the boom tip with it: a sway kick the
+    estimate above does not see (measured on the robust start-up at ±20 % slip, the
+    residual kept growing after T, 0.18 → 0.26 mrad). It is held to :data:`KICK_SHARE` of
+    the bound,
+
+        (√(z x) (φ̇ − Ω_ss)/u)² / ω² ≤ (KICK_SHARE · residual_sway)²,
+
+    rather than added to ν̇_t (the optimiser then cancels the two, which the coupled column
+    and pendulum do not: 0.46 mrad at +20 % slip) or made an end row (over-constrained;
+    measured, a quarter of the bound already makes the paper's robust start-up infeasible).
 
     Returns the Function, its bounds and a name per row (for messages).
     """
@@ -175,10 +190,19 @@ def terminal_conditions(
     amp_sq = (acc.x_dot**2 + pv.z * s.x * acc.psi_dot**2) / (s.u * omega_sq) ** 2 + (
         sig["nu_r_dot"] ** 2 + sig["nu_t_dot"] ** 2
     ) / omega_sq
+    extra, extra_names = [], []
     if sway_only:
         core, names = ca.SX(0, 1), []
-    rows = ca.vertcat(core, amp_sq / opt.residual_sway**2)
-    lb = np.concatenate([np.zeros(core.numel()), [-np.inf]])
-    ub = np.concatenate([np.zeros(core.numel()), [1.0]])
+        # Its drive is not steady at T: the column still moves to its steady speed Ω_ss
+        # and carries the boom tip with it, a sway rate kick of √(z x)(φ̇ − Ω_ss)/u that
+        # the pendulum's own estimate above does not see. Held to KICK_SHARE of the bound.
+        omega_ss = Names(END_SPEEDS, None, "end velocity").view(v.param("end_qd")).phi_dot
+        kick = ca.sqrt(pv.z * s.x) * (s.phi_dot - omega_ss) / s.u
+        extra = [kick**2 / omega_sq / (KICK_SHARE * opt.residual_sway) ** 2]
+        extra_names = ["column speed's sway kick^2 / (KICK_SHARE bound)^2"]
+    rows = ca.vertcat(core, amp_sq / opt.residual_sway**2, *extra)
+    lb = np.concatenate([np.zeros(core.numel()), [-np.inf] * (1 + len(extra))])
+    ub = np.concatenate([np.zeros(core.numel()), [1.0] * (1 + len(extra))])
     names.append("residual sway amplitude^2 / bound^2")
+    names += extra_names
     return ca.Function("hf", args, [rows]), lb, ub, tuple(names)
