@@ -52,6 +52,10 @@ def pytest_addoption(parser):
 
 def pytest_collection_modifyitems(config, items):
     if config.getoption("--runslow"):
+        # The long cases first: with two processes taking one case at a time (the README's
+        # `-n 2 --dist load --maxschedchunk 1`) the short ones then fill in around them,
+        # instead of one long case starting last while the other process idles.
+        items.sort(key=lambda item: "slow" not in item.keywords)
         return
     skip = pytest.mark.skip(reason="slow: run with --runslow (the README's test command does)")
     for item in items:
