@@ -131,6 +131,7 @@ def _replay(problem_path: str, sets: list[str], data: Path, scratch: Path) -> No
     from cranectl.transcription.layout import Layout
     from cranectl.transcription.nlp import _path_bounds
     from cranectl.transcription.qp import HPIPM_INF
+    from cranectl.transcription.statement import takes_xdot
 
     problem = load_problem(problem_path, ["mpc.solver=rti", *sets])
     lay = build_horizon_ocp(
@@ -161,7 +162,10 @@ def _replay(problem_path: str, sets: list[str], data: Path, scratch: Path) -> No
     am.disc_dyn_expr = (X + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)) / sx
     am.cost_y_expr, am.cost_y_expr_e = R, lsq.terminal(X, p)
     g_lb, g_ub = _path_bounds(ocp)
-    am.con_h_expr = ocp.path(X, U, p)
+    # The path rows with the stage-start derivative where they read one (the torque rates),
+    # as the project's stage does.
+    xdot = [k1] if takes_xdot(ocp.path) else []
+    am.con_h_expr = ocp.path(X, U, p, *xdot)
     ao = AcadosOcp()
     ao.model = am
     ao.dims.N = N
